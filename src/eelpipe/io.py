@@ -1,0 +1,243 @@
+"""Case files: the self-describing xarray Dataset of one run and its atomic netCDF I/O.
+
+Layout: docs/case-file.md. ``build_dataset`` turns a raw :class:`~eelpipe.integrate.SimResult`
+into the Dataset (time series in the analysis window every dt_out, a 10 ms record of the whole
+run, per-cycle values, scalar metrics, every parameter as an attribute). ``write_case`` writes it
+to a temporary file in the target folder and renames it into place, so a reader never sees a
+partial file. Nothing time-dependent (dates, hostnames) is stored.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from . import MODEL_VERSION, __version__
+from .metrics import METRIC_UNITS, body_frame, case_metrics, mean_speed, nan_metrics
+from .muscle import stimulus
+from .params import ModelParams, case_id
+
+FULL_RECORD_DT_S = 0.01
+OK_STATUSES = ("ok", "not_steady")
+
+
+def _var(dims: tuple[str, ...] | str, data: Any, units: str, long_name: str) -> xr.Variable:
+    return xr.Variable(dims, np.asarray(data), {"units": units, "long_name": long_name})
+
+
+def _series(res: Any, idx: np.ndarray) -> dict[str, np.ndarray]:
+    """Derived time series at sample indices ``idx`` of a SimResult."""
+    ch = res.chain
+    nq = ch.nq
+    Y = res.y[idx]
+    t = res.t[idx]
+    q, qd = Y[:, :nq], Y[:, nq:2 * nq]
+    cx, cy = ch.com(q)
+    vx, vy = ch.velocities(q, qd)
+    out = {"t": t, "q": q, "qd": qd, "com_x": cx, "com_y": cy,
+           "com_vx": vx @ ch.m / ch.M_tot, "com_vy": vy @ ch.m / ch.M_tot}
+    return out
+
+
+def build_dataset(res: Any) -> xr.Dataset:
+    """Dataset of one run (docs/case-file.md)."""
+    p: ModelParams = res.params
+    ch = res.chain
+    L, T = p.length_m, p.period_s
+    nq = ch.nq
+    ok = res.status in OK_STATUSES and res.t_cycle.size >= 2
+    # ---- analysis window: last avg_cycles whole cycles --------------------------------------
+    n_cyc = res.t_cycle.size - 1
+    k_avg = min(p.avg_cycles, n_cyc) if ok else 0
+    if k_avg >= 1:
+        t0w = res.t_cycle[-1 - k_avg]
+        t1w = res.t_cycle[-1]
+        # window samples on the dt_out grid; exact cycle boundaries replace the end points
+        inner = np.nonzero((res.t > t0w + 1e-9) & (res.t < t1w - 1e-9))[0]
+        tw = np.concatenate([[t0w], res.t[inner], [t1w]])
+        Yw = np.concatenate([res.y_cycle[-1 - k_avg][None], res.y[inner], res.y_cycle[-1][None]])
+        # keep the grid uniform: cycle boundaries coincide with grid points when T/dt is integer
+        n_per = round(T / p.dt_out_s)
+        if abs(n_per * p.dt_out_s - T) < 1e-9:
+            tw = t0w + np.arange(n_per * k_avg + 1) * p.dt_out_s
+            Yw = _interp_rows(res.t, res.y, tw, res.t_cycle, res.y_cycle)
+        else:
+            tw = np.linspace(t0w, t1w, round((t1w - t0w) / p.dt_out_s) + 1)
+            Yw = _interp_rows(res.t, res.y, tw, res.t_cycle, res.y_cycle)
+    else:
+        tw = res.t[-1:]
+        Yw = res.y[-1:]
+    q, qd = Yw[:, :nq], Yw[:, nq:2 * nq]
+    cx, cy = ch.com(q)
+    vx, vy = ch.velocities(q, qd)
+    com_vx, com_vy = vx @ ch.m / ch.M_tot, vy @ ch.m / ch.M_tot
+    px, py = ch.midline(q)
+    if k_avg >= 1:
+        _, e = mean_speed(np.array([cx[0], cy[0]]), np.array([cx[-1], cy[-1]]), tw[-1] - tw[0])
+    else:
+        e = np.array([-1.0, 0.0])
+    bx, by = body_frame(px, py, cx, cy, e)
+    psi = q[:, 3:] - q[:, 2:-1]
+    n_lc = ch.n_lc
+    fL = np.zeros((tw.size, ch.N - 1))
+    fR = np.zeros_like(fL)
+    Mmus = np.zeros_like(fL)
+    for n in range(tw.size):       # post-processing only (not the hot path)
+        jt = ch.joint_terms(float(tw[n]), q[n], qd[n], Yw[n, ch.i_lc:ch.i_lc + n_lc])
+        fL[n], fR[n], Mmus[n] = jt["fL"], jt["fR"], jt["M_mus"]
+    keff = ch.EI[None, :] - 0.25 * ch.h**2 * (fL + fR)
+    stimL = np.zeros_like(fL)
+    stimR = np.zeros_like(fL)
+    stimL[:, ch.active] = stimulus(tw[:, None], ch.lag_L[None, :], p)
+    stimR[:, ch.active] = stimulus(tw[:, None], ch.lag_R[None, :], p)
+    W = Yw[:, ch.i_en:ch.i_en + 3]
+    Emech = ch.kinetic_energy(q, qd) + ch.elastic_energy(q)
+    # ---- whole run, every 10 ms -------------------------------------------------------------
+    stride = max(round(FULL_RECORD_DT_S / p.dt_out_s), 1)
+    idx = np.arange(0, res.t.size, stride)
+    full = _series(res, idx)
+    vfwd = full["com_vx"] * e[0] + full["com_vy"] * e[1]
+    vlat = -full["com_vx"] * e[1] + full["com_vy"] * e[0]
+    # ---- per cycle ---------------------------------------------------------------------------
+    yc = res.y_cycle
+    ccx, ccy = ch.com(yc[:, :nq])
+    cyc_speed = np.hypot(np.diff(ccx), np.diff(ccy)) / T
+    cyc_W = np.diff(yc[:, ch.i_en:ch.i_en + 3], axis=0)
+
+    b = ch.body
+    s_point = np.concatenate([[0.0], b.s_joint, [L]])
+    coords = {
+        "time": _var("time", tw, "s", "simulation time (analysis window)"),
+        "time_full": _var("time_full", full["t"], "s", "simulation time (whole run)"),
+        "cycle": _var("cycle", np.arange(cyc_speed.size), "1", "activation cycle index"),
+        "s_point": _var("point", s_point, "m", "arclength of midline point from the head tip"),
+        "s_link": _var("link", b.s_link, "m", "arclength of link centre"),
+        "s_joint": _var("joint", b.s_joint, "m", "arclength of joint"),
+    }
+    data = {
+        "com_x": _var("time", cx, "m", "centre-of-mass x (lab frame)"),
+        "com_y": _var("time", cy, "m", "centre-of-mass y (lab frame)"),
+        "com_vx": _var("time", com_vx, "m s-1", "centre-of-mass velocity x"),
+        "com_vy": _var("time", com_vy, "m s-1", "centre-of-mass velocity y"),
+        "com_x_full": _var("time_full", full["com_x"], "m", "centre-of-mass x, whole run"),
+        "com_y_full": _var("time_full", full["com_y"], "m", "centre-of-mass y, whole run"),
+        "com_vx_full": _var("time_full", full["com_vx"], "m s-1", "COM velocity x, whole run"),
+        "com_vy_full": _var("time_full", full["com_vy"], "m s-1", "COM velocity y, whole run"),
+        "forward_speed_full": _var("time_full", vfwd, "m s-1",
+                                   "COM velocity along the mean swimming direction"),
+        "lateral_speed_full": _var("time_full", vlat, "m s-1",
+                                   "COM velocity perpendicular to the mean swimming direction"),
+        "midline_x": _var(("time", "point"), px, "m", "midline x (lab frame)"),
+        "midline_y": _var(("time", "point"), py, "m", "midline y (lab frame)"),
+        "body_x": _var(("time", "point"), bx, "m",
+                       "midline along the swimming direction, COM frame"),
+        "body_y": _var(("time", "point"), by, "m", "lateral displacement of the midline, COM frame"),
+        "phi": _var(("time", "link"), q[:, 2:], "rad", "link angle"),
+        "curvature": _var(("time", "joint"), psi / ch.h, "m-1", "discrete curvature psi/h"),
+        "active_moment": _var(("time", "joint"), Mmus, "N m", "muscle part of the joint moment"),
+        "muscle_force_left": _var(("time", "joint"), fL, "N", "left muscle force f_L"),
+        "muscle_force_right": _var(("time", "joint"), fR, "N", "right muscle force f_R"),
+        "stimulus_left": _var(("time", "joint"), stimL, "1", "left stimulus (square pulse)"),
+        "stimulus_right": _var(("time", "joint"), stimR, "1", "right stimulus (square pulse)"),
+        "k_eff": _var(("time", "joint"), keff, "N m2", "effective joint bending stiffness"),
+        "work_muscle": _var("time", W[:, 0], "J", "cumulative muscle work since t = 0"),
+        "work_fluid": _var("time", W[:, 1], "J", "cumulative fluid dissipation since t = 0"),
+        "work_damping": _var("time", W[:, 2], "J", "cumulative viscous body dissipation"),
+        "mechanical_energy": _var("time", Emech, "J", "kinetic + elastic energy"),
+        "cycle_speed": _var("cycle", cyc_speed, "m s-1", "COM displacement per cycle / period"),
+        "cycle_muscle_work": _var("cycle", cyc_W[:, 0], "J", "muscle work per cycle"),
+        "cycle_fluid_dissipation": _var("cycle", cyc_W[:, 1], "J", "fluid dissipation per cycle"),
+        "cycle_damping_dissipation": _var("cycle", cyc_W[:, 2], "J",
+                                          "body-viscosity dissipation per cycle"),
+    }
+    ds = xr.Dataset(data, coords=coords)
+    ds.attrs.update(_attrs(res))
+    metrics = case_metrics(ds) if k_avg >= 1 else nan_metrics()
+    for k, v in metrics.items():
+        units, long_name = METRIC_UNITS[k]
+        ds[k] = _var((), v, units, long_name)
+    return ds
+
+
+def _interp_rows(t: np.ndarray, y: np.ndarray, t_new: np.ndarray, t_cyc: np.ndarray,
+                 y_cyc: np.ndarray) -> np.ndarray:
+    """Rows of y at t_new: exact where t_new hits a sample or a cycle boundary, else linear."""
+    tt = np.concatenate([t, t_cyc])
+    yy = np.concatenate([y, y_cyc])
+    order = np.argsort(tt, kind="stable")
+    tt, yy = tt[order], yy[order]
+    tt, first = np.unique(tt, return_index=True)
+    yy = yy[first]
+    i = np.clip(np.searchsorted(tt, t_new), 1, tt.size - 1)
+    t0, t1 = tt[i - 1], tt[i]
+    w = np.where(t1 > t0, (t_new - t0) / np.where(t1 > t0, t1 - t0, 1.0), 0.0)
+    exact = np.isclose(t_new, t1, rtol=0, atol=1e-9)
+    w = np.where(exact, 1.0, w)
+    return yy[i - 1] * (1 - w)[:, None] + yy[i] * w[:, None]
+
+
+def _attrs(res: Any) -> dict[str, Any]:
+    p: ModelParams = res.params
+    attrs: dict[str, Any] = {
+        "Conventions": "CF-1.12",
+        "title": "eelpipe anguilliform swimming simulation",
+        "case_id": case_id(p.E_Pa, p.D, p.freq_Hz, p.mu_b_Pa_s, p.n_links, p.fluid),
+        "status": res.status,
+        "message": res.message,
+        "eelpipe_version": __version__,
+        "model_version": MODEL_VERSION,
+    }
+    for k in ("nfev", "njev", "nlu", "n_steps", "wall_time_s", "t_end_s"):
+        attrs[k] = float(res.stats.get(k, float("nan")))
+    for k, v in p.as_dict().items():
+        attrs[f"param_{k}"] = int(v) if isinstance(v, bool) else v
+    return attrs
+
+
+def write_case(ds: xr.Dataset, path: str | os.PathLike[str]) -> Path:
+    """Write atomically: temp file in the same folder, fsync, os.replace."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    encoding = {name: {"_FillValue": None} for name in ds.coords}
+    for name, var in ds.data_vars.items():
+        if var.ndim >= 1:
+            encoding[name] = {"zlib": True, "complevel": 1, "shuffle": True}
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp.nc", dir=path.parent)
+    os.close(fd)
+    try:
+        ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding)
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def read_case(path: str | os.PathLike[str]) -> xr.Dataset:
+    """Load a case file fully into memory; a corrupt/truncated file raises ValueError naming it."""
+    try:
+        with xr.open_dataset(path, engine="netcdf4") as ds:
+            return ds.load()
+    except (OSError, ValueError, RuntimeError, KeyError) as exc:
+        raise ValueError(f"cannot read case file {path}: {exc}") from exc
+
+
+def scalar_metrics(ds: xr.Dataset) -> dict[str, Any]:
+    """The JSON-able summary printed by ``eelpipe metrics``."""
+    out: dict[str, Any] = {"case_id": ds.attrs.get("case_id"), "status": ds.attrs.get("status")}
+    for k in METRIC_UNITS:
+        if k in ds:
+            v = float(ds[k].values)
+            out[k] = v if np.isfinite(v) else None
+    for k in ("message", "t_end_s", "nfev", "wall_time_s"):
+        if k in ds.attrs:
+            v = ds.attrs[k]
+            out[k] = v.item() if hasattr(v, "item") else v
+    return out

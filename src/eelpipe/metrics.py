@@ -1,0 +1,174 @@
+"""Swimming metrics (docs/model.md §4.4): speed, body-wave speed, Lighthill efficiency, energy.
+
+Functions take plain arrays (SI units) so they can be tested on synthetic data; ``case_metrics``
+computes them all from a case Dataset (the layout of docs/case-file.md).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import cod
+
+Array = NDArray[np.float64]
+
+
+def mean_speed(com_xy_start: Array, com_xy_end: Array, duration_s: float) -> tuple[float, Array]:
+    """Mean asymptotic speed |R(t2) - R(t1)|/(t2 - t1) (m/s) and the unit swimming direction."""
+    d = np.asarray(com_xy_end, float) - np.asarray(com_xy_start, float)
+    dist = float(np.hypot(d[0], d[1]))
+    direction = d / dist if dist > 0 else np.array([-1.0, 0.0])
+    return dist / duration_s, direction
+
+
+def body_frame(px: Array, py: Array, com_x: Array, com_y: Array, direction: Array,
+               ) -> tuple[Array, Array]:
+    """Midline in the COM frame aligned with the swimming direction e: (along e, along n_e).
+
+    n_e = (-e_y, e_x). Shapes: px, py (Nt, P); com (Nt,).
+    """
+    ex, ey = direction
+    dx = px - com_x[:, None]
+    dy = py - com_y[:, None]
+    return dx * ex + dy * ey, -dx * ey + dy * ex
+
+
+def first_harmonic_phase(Y: Array, t_s: Array, freq_Hz: float) -> tuple[Array, Array]:
+    """Complex amplitude of the temporal harmonic at ``freq_Hz`` of each row of Y (P, Nt).
+
+    Returns (amplitude, phase in rad) per row; the window should span whole periods.
+    """
+    e = np.exp(-2j * np.pi * freq_Hz * t_s)
+    c = (Y - Y.mean(axis=1, keepdims=True)) @ e * (2.0 / t_s.size)
+    return np.abs(c), np.angle(c)
+
+
+def wave_speed(Y: Array, s_m: Array, t_s: Array, freq_Hz: float, s_lo_m: float, s_hi_m: float,
+               ) -> float:
+    """Body-wave speed (m/s) from the phase of the first harmonic unwrapped along s (§4.4).
+
+    Linear fit of phase vs s over [s_lo, s_hi]: slope -k, V = 2 pi f/|k|. NaN if undefined.
+    """
+    _, phase = first_harmonic_phase(Y, t_s, freq_Hz)
+    sel = (s_m >= s_lo_m) & (s_m <= s_hi_m)
+    if sel.sum() < 3:
+        return float("nan")
+    ph = np.unwrap(phase[sel])
+    k = np.polyfit(s_m[sel], ph, 1)[0]
+    return float(2.0 * np.pi * freq_Hz / abs(k)) if k != 0 else float("nan")
+
+
+def lighthill_efficiency(U: float, V: float) -> float:
+    """eta = (1 + U/V)/2 (study Eq. 14)."""
+    return 0.5 * (1.0 + U / V) if V and math.isfinite(V) else float("nan")
+
+
+def dominant_frequency(signal: Array, dt_s: float) -> float:
+    """Frequency (Hz) of the largest FFT peak of a uniformly sampled signal.
+
+    A quadratic trend is removed first (an accelerating swimmer's forward speed has one) and
+    frequencies below 1.5 / window are ignored (not resolved as an oscillation).
+    """
+    x = np.asarray(signal, float)
+    n = x.size
+    if n < 4:
+        return float("nan")
+    tt = np.arange(n)
+    x = x - np.polyval(np.polyfit(tt, x, 2), tt)
+    pad = 16 * n                                   # zero-padding refines the peak location
+    spec = np.abs(np.fft.rfft(x * np.hanning(n), pad))
+    freqs = np.fft.rfftfreq(pad, dt_s)
+    spec[freqs < 1.5 / (n * dt_s)] = 0.0
+    i = int(np.argmax(spec))
+    if 0 < i < spec.size - 1:   # parabolic refinement of the peak
+        a, b, c = np.log(spec[i - 1:i + 2] + 1e-300)
+        den = a - 2 * b + c
+        shift = 0.5 * (a - c) / den if den != 0 else 0.0
+        return float((i + shift) * (freqs[1] - freqs[0]))
+    return float(freqs[i])
+
+
+METRIC_UNITS: dict[str, tuple[str, str]] = {
+    "speed_BL_per_s": ("L s-1", "mean asymptotic forward speed"),
+    "speed_m_per_s": ("m s-1", "mean asymptotic forward speed"),
+    "wave_speed_BL_per_s": ("L s-1", "body-wave speed used in the efficiency (displacement wave)"),
+    "wave_speed_disp_BL_per_s": ("L s-1", "lateral-displacement wave speed"),
+    "wave_speed_curv_BL_per_s": ("L s-1", "curvature wave speed"),
+    "efficiency": ("1", "Lighthill efficiency (1 + U/V)/2"),
+    "traveling_index": ("1", "COD travelling index zeta of the midline motion"),
+    "cod_energy_fraction": ("1", "energy fraction of the dominant COD mode"),
+    "lateral_com_freq_Hz": ("Hz", "dominant frequency of the lateral COM velocity"),
+    "forward_com_freq_Hz": ("Hz", "dominant frequency of the forward COM velocity"),
+    "muscle_work_per_cycle_J": ("J", "muscle work per cycle (analysis window mean)"),
+    "fluid_dissipation_per_cycle_J": ("J", "energy dissipated into the water per cycle"),
+    "damping_per_cycle_J": ("J", "energy dissipated by body viscosity per cycle"),
+    "energy_balance_rel_error": ("1", ("(work - fluid - damping - change of mechanical "
+                                       "energy) / work over the analysis window")),
+    "k_eff_min_N_m2": ("N m2", "minimum over joints and window of K_eff = 2kw^2 - h^2/4 (fL+fR)"),
+    "tail_amplitude_m": ("m", "lateral half-amplitude of the tail tip"),
+    "head_amplitude_m": ("m", "lateral half-amplitude of the head tip"),
+}
+
+
+def nan_metrics() -> dict[str, float]:
+    return {k: float("nan") for k in METRIC_UNITS}
+
+
+def case_metrics(ds: Any) -> dict[str, float]:
+    """All scalar metrics from a case Dataset (analysis-window time series, docs/case-file.md)."""
+    L = float(ds.attrs["param_length_m"])
+    f = float(ds.attrs["param_freq_Hz"])
+    t = ds["time"].values
+    if t.size < 4:
+        return nan_metrics()
+    duration = float(t[-1] - t[0])
+    cx, cy = ds["com_x"].values, ds["com_y"].values
+    U, e = mean_speed(np.array([cx[0], cy[0]]), np.array([cx[-1], cy[-1]]), duration)
+    by = ds["body_y"].values                      # (time, point)
+    s_pt = ds["s_point"].values
+    # the last sample closes the window (t[-1] - t[0] = whole periods); drop it for FFT/COD
+    Yw = by[:-1].T
+    tw = t[:-1]
+    V_disp = wave_speed(Yw, s_pt, tw, f, 0.2 * L, 0.9 * L)
+    V_curv = wave_speed(ds["curvature"].values[:-1].T, ds["s_joint"].values, tw, f, 0.2 * L, 0.9 * L)
+    zeta, energy = cod.travelling_index(Yw[1:])   # head tip excluded (§5 step 1)
+    vx, vy = ds["com_vx"].values, ds["com_vy"].values
+    v_fwd = vx * e[0] + vy * e[1]
+    v_lat = -vx * e[1] + vy * e[0]
+    dt = float(t[1] - t[0])
+    n_cyc = max(round(duration * f), 1)
+    W = ds["work_muscle"].values
+    Wf = ds["work_fluid"].values
+    Wd = ds["work_damping"].values
+    Emech = ds["mechanical_energy"].values
+    work = W[-1] - W[0]
+    fluid = Wf[-1] - Wf[0]
+    damp = Wd[-1] - Wd[0]
+    dE = Emech[-1] - Emech[0]
+    bal = (work - fluid - damp - dE) / work if work != 0 else float("nan")
+    amp = 0.5 * (by.max(axis=0) - by.min(axis=0))
+    keff = float(ds["k_eff"].values.min()) if "k_eff" in ds else float("nan")
+    out = {
+        "speed_BL_per_s": U / L,
+        "speed_m_per_s": U,
+        "wave_speed_BL_per_s": V_disp / L,
+        "wave_speed_disp_BL_per_s": V_disp / L,
+        "wave_speed_curv_BL_per_s": V_curv / L,
+        "efficiency": lighthill_efficiency(U, V_disp),
+        "traveling_index": zeta,
+        "cod_energy_fraction": float(energy[0]),
+        "lateral_com_freq_Hz": dominant_frequency(v_lat[:-1], dt),
+        "forward_com_freq_Hz": dominant_frequency(v_fwd[:-1], dt),
+        "muscle_work_per_cycle_J": work / n_cyc,
+        "fluid_dissipation_per_cycle_J": fluid / n_cyc,
+        "damping_per_cycle_J": damp / n_cyc,
+        "energy_balance_rel_error": bal,
+        "k_eff_min_N_m2": keff,
+        "tail_amplitude_m": float(amp[-1]),
+        "head_amplitude_m": float(amp[0]),
+    }
+    return {k: float(v) for k, v in out.items()}

@@ -1,0 +1,295 @@
+"""Muscle model: square-pulse stimulus, calcium kinetics, Hill CE-SE force (docs/model.md §3).
+
+The calcium kinetics (Ca, CaF) of a muscle depend only on its stimulus, never on the body's
+motion. So they are integrated *before* the mechanics, exactly, with the integrator restarted at
+every stimulus switch (:class:`CalciumTable`), and handed to the chain as a C^1 function of time
+(cubic Hermite interpolation of CaF and dCaF/dt). The mechanical integrator therefore never meets
+the stimulus discontinuity (CaF is continuous with a continuous first derivative).
+
+Units: muscle lengths in mm, velocities in mm/s, stresses in mN/mm^2 (= kPa), as in §3.3.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.integrate import solve_ivp
+
+from .params import ModelParams
+
+Array = NDArray[np.float64]
+
+
+# ---- §3.1 stimulus --------------------------------------------------------------------------------
+
+def stimulus_phase_lag(s_joint_m: Array, p: ModelParams) -> Array:
+    """Phase lag (in cycles) of the activation wave at joints s_j: (s_j - s_a)/lambda_act."""
+    return (np.asarray(s_joint_m) - p.s_active_L * p.length_m) / (p.lambda_act_L * p.length_m)
+
+
+def stimulus(t_s: float | Array, lag_cycles: Array, p: ModelParams) -> Array:
+    """Binary stimulus u = [frac(f t - lag) < duty] (§3.1); add 0.5 to ``lag`` for the right side."""
+    phase = p.freq_Hz * np.asarray(t_s) - lag_cycles
+    return (np.mod(phase, 1.0) < p.duty).astype(float)
+
+
+# ---- §3.2 calcium kinetics ------------------------------------------------------------------------
+
+def calcium_rhs(ca: Array, caf: Array, u: Array | float, p: ModelParams) -> tuple[Array, Array]:
+    """d(Ca)/dt and d(CaF)/dt in 1/s (§3.2, set P1 rates)."""
+    bind = (p.k3_per_s * ca - p.k4_per_s * caf) * (1.0 - caf)
+    dcaf = bind
+    dca = (-bind + u * p.k1_per_s * (p.ca_C - ca - caf)
+           + (1.0 - u) * p.k2_per_s * ca * (p.ca_C - p.ca_S - ca - caf))
+    return dca, dcaf
+
+
+def _integrate_pieces(y0: Array, pieces: list[tuple[float, float, float, Array]],
+                      p: ModelParams, t_grid: Array,
+                      rtol: float = 1e-11, atol: float = 1e-13) -> tuple[Array, Array]:
+    """Integrate K independent muscles over smooth pieces (t0, t1, u, mask) in *time*.
+
+    Returns (Ca, CaF) sampled at ``t_grid`` (shape (K, len(t_grid))). ``mask`` selects the muscles
+    that are running in that piece (the others stay at rest).
+    """
+    K = y0.size // 2
+    out_ca = np.zeros((K, t_grid.size))
+    out_caf = np.zeros((K, t_grid.size))
+    y = y0.copy()
+    for t0, t1, u, mask in pieces:
+        def rhs(_t: float, yy: Array, u: float = u, mask: Array = mask) -> Array:
+            dca, dcaf = calcium_rhs(yy[:K], yy[K:], u, p)
+            return np.concatenate([dca * mask, dcaf * mask])
+        sel = (t_grid >= t0) & (t_grid <= t1)
+        if t1 > t0:
+            sol = solve_ivp(rhs, (t0, t1), y, method="DOP853", rtol=rtol, atol=atol,
+                            dense_output=True)
+            if not sol.success:  # pragma: no cover - smooth 2-state problem
+                raise RuntimeError(f"calcium kinetics failed: {sol.message}")
+            if sel.any():
+                vals = sol.sol(t_grid[sel])
+                out_ca[:, sel], out_caf[:, sel] = vals[:K], vals[K:]
+            y = sol.y[:, -1]
+        elif sel.any():
+            out_ca[:, sel], out_caf[:, sel] = y[:K, None], y[K:, None]
+    return out_ca, out_caf
+
+
+class CalciumTable:
+    """CaF(t) for a set of muscles that all start at rest at t = 0, as a C^1 function.
+
+    Every muscle sees the same periodic stimulus shifted by its phase lag ``lag`` (cycles). A
+    muscle whose stimulus is off at t = 0 stays at rest until its first onset, so all such muscles
+    share one trajectory shifted in time; muscles whose stimulus is on at t = 0 start part-way
+    through a pulse and get their own trajectory for the first cycles. After ``n_transient``
+    cycles every muscle is on the common periodic orbit (checked to ``tol``).
+
+    The table holds CaF and dCaF/dt on a uniform grid of the local phase, ``n_per_cycle`` points
+    per cycle; :meth:`caf` interpolates with cubic Hermite polynomials.
+    """
+
+    def __init__(self, lag_cycles: Array, p: ModelParams, n_per_cycle: int = 2000,
+                 max_transient_cycles: int = 40, tol: float = 1e-10) -> None:
+        lag = np.asarray(lag_cycles, dtype=float)
+        f, duty = p.freq_Hz, p.duty
+        T = 1.0 / f
+        self.f, self.n_per_cycle = f, n_per_cycle
+        theta = np.mod(-lag, 1.0)                     # stimulus phase at t = 0
+        on_at_start = theta < duty - 1e-12
+        # local phase sigma = f t + offset; each muscle starts at rest at sigma0 = theta (on at
+        # start) or waits at rest until its first onset at sigma = 0 (class 0)
+        self.offset = np.where(on_at_start, np.mod(-lag, 1.0), np.mod(-lag, 1.0) - 1.0)
+        starts, cls = np.unique(np.where(on_at_start, theta, 0.0), return_inverse=True)
+        self.cls = cls.reshape(-1)
+        K = starts.size
+        # find the number of transient cycles: integrate class 0 cycle by cycle until periodic
+        dsig = 1.0 / n_per_cycle
+        grid1 = np.arange(n_per_cycle + 1) * dsig       # one cycle, both ends
+        pieces_per_cycle = [(0.0, duty * T, 1.0), (duty * T, T, 0.0)]
+        ones = np.ones(K)
+        # first cycle: staggered starts inside the first pulse
+        first: list[tuple[float, float, float, Array]] = []
+        bounds = [*list(starts * T), duty * T]
+        for k in range(K):
+            mask = (starts <= starts[k] + 1e-15).astype(float)
+            first.append((bounds[k], bounds[k + 1], 1.0, mask))
+        first.append((duty * T, T, 0.0, ones))
+        y = np.zeros(2 * K)
+        ca_cycles, caf_cycles = [], []
+        t_grid = grid1 * T
+        pieces = first
+        n_trans = 0
+        for cycle in range(max_transient_cycles):
+            ca, caf = _integrate_pieces(y, pieces, p, t_grid)
+            ca_cycles.append(ca[:, :-1])
+            caf_cycles.append(caf[:, :-1])
+            y_next = np.concatenate([ca[:, -1], caf[:, -1]])
+            n_trans = cycle + 1
+            if cycle > 0 and np.max(np.abs(y_next - y)) < tol:
+                break
+            y = y_next
+            pieces = [(a, b, u, ones) for a, b, u in pieces_per_cycle]
+        else:
+            raise RuntimeError("calcium kinetics did not become periodic")
+        self.n_transient = n_trans
+        ca_all = np.concatenate(ca_cycles, axis=1)                   # (K, n_trans * n_per_cycle)
+        caf_all = np.concatenate(caf_cycles, axis=1)
+        # append the periodic cycle (the last one) so that sigma >= n_trans wraps into it
+        self._ca_per = ca_cycles[-1][0]
+        self._caf_per = caf_cycles[-1][0]
+        u_grid = (np.mod(np.arange(ca_all.shape[1]) * dsig, 1.0) < duty).astype(float)
+        _, dcaf = calcium_rhs(ca_all, caf_all, u_grid, p)            # d/dt; value is continuous
+        self._ca_per = ca_cycles[-1][0]
+        self._caf_per = caf_cycles[-1][0]
+        self.starts = starts
+        # cubic Hermite coefficients per interval (value c0..c3 in the local coordinate 0..1);
+        # the interval after the last tabulated point wraps to the start of the periodic cycle;
+        # one extra all-zero interval per class serves muscles still at rest (sigma < 0)
+        n_tab = caf_all.shape[1]
+        self.n_tab = n_tab
+        nxt = np.arange(1, n_tab + 1)
+        nxt[-1] = n_tab - n_per_cycle
+        y0, y1 = caf_all, caf_all[:, nxt]
+        m0, m1 = dcaf * T * dsig, dcaf[:, nxt] * T * dsig            # d/d(local coordinate)
+        c0, c1 = y0, m0
+        c2 = 3.0 * (y1 - y0) - 2.0 * m0 - m1
+        c3 = 2.0 * (y0 - y1) + m0 + m1
+        coef = np.zeros((4, K, n_tab + 1))
+        coef[:, :, :n_tab] = np.stack([c0, c1, c2, c3])
+        self._coef = coef.reshape(4, -1)
+        self._row0 = self.cls * (n_tab + 1)                            # flat offset per muscle
+        self._rest = n_tab                                             # the zero interval
+        self._dval_scale = f * n_per_cycle                             # d(local)/dt
+
+    # -------------------------------------------------------------------------------------------
+    def caf(self, t_s: float) -> tuple[Array, Array]:
+        """CaF and dCaF/dt (1/s) of every muscle at time ``t_s`` (C^1 Hermite interpolation)."""
+        x = (self.f * t_s + self.offset) * self.n_per_cycle          # local grid coordinate
+        n_tab, npc = self.n_tab, self.n_per_cycle
+        past = x >= n_tab
+        if past.any():                                               # periodic orbit afterwards
+            x = np.where(past, n_tab - npc + np.mod(x - n_tab, npc), x)
+        i = np.floor(x)
+        tt = x - i
+        idx = i.astype(np.int64)
+        rest = x < 0.0
+        if rest.any():
+            idx[rest] = self._rest
+        idx += self._row0
+        c0, c1, c2, c3 = self._coef[:, idx]
+        val = ((c3 * tt + c2) * tt + c1) * tt + c0
+        dval = ((3.0 * c3 * tt + 2.0 * c2) * tt + c1) * self._dval_scale
+        return val, dval
+
+    def periodic_caf(self) -> tuple[Array, Array]:
+        """(phase grid, CaF on the periodic orbit of a muscle whose pulse starts at phase 0)."""
+        return np.arange(self.n_per_cycle) / self.n_per_cycle, self._caf_per.copy()
+
+
+def isometric_caf_cycle(freq_Hz: float, p: ModelParams | None = None,
+                        n_per_cycle: int = 2000) -> tuple[Array, Array]:
+    """CaF over one steady cycle of a single isometric muscle at ``freq_Hz`` (Fig. 3, §3.2 check)."""
+    p = (p or ModelParams()).replace(freq_Hz=freq_Hz)
+    table = CalciumTable(np.zeros(1), p, n_per_cycle=n_per_cycle)
+    return table.periodic_caf()
+
+
+# ---- §3.3 Hill CE-SE model ------------------------------------------------------------------------
+
+def smooth_pos(x: Array, eps: float) -> tuple[Array, Array]:
+    """C^1 positive part and its derivative: 0 (x <= 0), x^2/(2 eps) (0 < x < eps), x - eps/2.
+
+    ``eps = 0`` gives the exact max(x, 0).
+    """
+    if eps <= 0.0:
+        return np.maximum(x, 0.0), (x > 0.0).astype(float)
+    xc = np.clip(x, 0.0, eps)
+    val = np.where(x >= eps, x - 0.5 * eps, xc * xc / (2.0 * eps))
+    return val, xc / eps
+
+
+def hill_force_length(lc_mm: Array, p: ModelParams) -> Array:
+    """lambda(l_c) = max(0, 1 + lambda_2 (l_c - l_c0)^2)."""
+    return np.maximum(0.0, 1.0 + p.lambda2_per_mm2 * (lc_mm - p.lc0_mm) ** 2)
+
+
+def series_stress(Lm_mm: Array, lc_mm: Array, p: ModelParams) -> Array:
+    """SE stress P = mu_SE (L_m - l_c - l_s0)_+  in mN/mm^2 (the SE can only pull; the positive
+    part is C^1-smoothed over ``se_smooth_mm``)."""
+    return p.mu_SE_mN_mm3 * smooth_pos(Lm_mm - lc_mm - p.ls0_mm, p.se_smooth_mm)[0]
+
+
+def hill(Lm_mm: Array, lc_mm: Array, caf: Array, p: ModelParams, derivatives: bool = False,
+         ) -> dict[str, Array]:
+    """SE stress P (mN/mm^2) and CE velocity v_c (mm/s) of muscles (§3.3), with derivatives.
+
+    Series condition regularised by a CE damper B: B v_c + F alpha(v_c) = P, F = P0 lambda CaF.
+    alpha(v) = 1 + alpha_p v (v >= 0, capped at alpha_max), 1 + alpha_m v (v < 0). The slope
+    switch at v = 0 is blended C^1 over |P - F| < ``fv_smooth_mN_mm2`` (0 = exact), so that
+    v_c = (P - F)/(B + a(P - F) F) with a blended between alpha_m and alpha_p.
+    Returns P, vc and, if ``derivatives``, dP_dLm, dP_dlc, dvc_dP, dvc_dlc.
+    """
+    x_se = Lm_mm - lc_mm - p.ls0_mm
+    pos, dpos = smooth_pos(x_se, p.se_smooth_mm)
+    P = p.mu_SE_mN_mm3 * pos
+    lam_raw = 1.0 + p.lambda2_per_mm2 * (lc_mm - p.lc0_mm) ** 2
+    lam = np.maximum(0.0, lam_raw)
+    F = p.P0_mN_mm2 * lam * caf
+    B = p.B_ce_mN_s_mm3
+    x = P - F
+    w = p.fv_smooth_mN_mm2
+    if w > 0.0:
+        r = np.clip((x + w) / (2.0 * w), 0.0, 1.0)
+        sm = r * r * (3.0 - 2.0 * r)                 # smoothstep, C^1
+        dsm = np.where((r > 0.0) & (r < 1.0), 6.0 * r * (1.0 - r) / (2.0 * w), 0.0)
+    else:
+        sm = (x >= 0.0).astype(float)
+        dsm = np.zeros_like(x)
+    da = p.alpha_p_s_mm - p.alpha_m_s_mm
+    a = p.alpha_m_s_mm + da * sm
+    den = B + a * F
+    vc = x / den
+    cap = (x > 0.0) & (1.0 + p.alpha_p_s_mm * vc > p.alpha_max)
+    vc_cap = (P - p.alpha_max * F) / B
+    vc = np.where(cap, vc_cap, vc)
+    out = {"P": P, "vc": vc}
+    if derivatives:
+        # v = x / (B + a(x) F):  dv/dx|_F = (den - x F a'(x)) / den^2,  dv/dF|_x = -x a / den^2
+        dv_dx = (den - x * F * da * dsm) / den**2
+        dv_dF_x = -x * a / den**2
+        dv_dP = np.where(cap, 1.0 / B, dv_dx)
+        dv_dF = np.where(cap, -p.alpha_max / B, -dv_dx + dv_dF_x)   # x = P - F
+        dlam = np.where(lam_raw > 0.0, 2.0 * p.lambda2_per_mm2 * (lc_mm - p.lc0_mm), 0.0)
+        dF_dlc = p.P0_mN_mm2 * caf * dlam
+        dP_dLm = p.mu_SE_mN_mm3 * dpos
+        out.update({"dP_dLm": dP_dLm, "dP_dlc": -dP_dLm, "dvc_dP": dv_dP,
+                    "dvc_dlc": dv_dP * (-dP_dLm) + dv_dF * dF_dlc})
+    return out
+
+
+def ce_velocity(P: Array, lc_mm: Array, caf: Array, p: ModelParams) -> Array:
+    """CE lengthening velocity v_c (mm/s) for a given SE stress P (see :func:`hill`)."""
+    # invert the SE relation only to reuse hill(); L_m enters through P alone
+    F = p.P0_mN_mm2 * hill_force_length(lc_mm, p) * caf
+    B = p.B_ce_mN_s_mm3
+    x = P - F
+    w = p.fv_smooth_mN_mm2
+    if w > 0.0:
+        r = np.clip((x + w) / (2.0 * w), 0.0, 1.0)
+        sm = r * r * (3.0 - 2.0 * r)
+    else:
+        sm = (x >= 0.0).astype(float)
+    a = p.alpha_m_s_mm + (p.alpha_p_s_mm - p.alpha_m_s_mm) * sm
+    vc = x / (B + a * F)
+    cap = (x > 0.0) & (1.0 + p.alpha_p_s_mm * vc > p.alpha_max)
+    return np.where(cap, (P - p.alpha_max * F) / B, vc)
+
+
+def initial_lc_mm(p: ModelParams) -> float:
+    """Initial CE length: SE slack at rest, l_c = L_m0 - l_s0 (§3.3)."""
+    return p.Lm0_mm - p.ls0_mm
+
+
+def muscle_force_N(chi: Array, area_m2: Array, p: ModelParams) -> Array:
+    """Force delivered to the chain f = D sigma_ref a b chi  (§3.4), in N."""
+    return p.D * p.sigma_ref_Pa * area_m2 * chi

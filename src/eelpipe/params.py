@@ -1,0 +1,248 @@
+"""The parameter object: every model constant with its unit, default and validation.
+
+`ModelParams` is a frozen dataclass. Each field carries metadata ``unit`` and ``doc`` (and
+``choices`` for options), so the netCDF writer, the CLI and the docs can list them. Section numbers
+refer to ``docs/model.md`` (our restatement of the model specification).
+
+Construction validates everything: a negative modulus, ``D`` outside [0, 1], fewer than 4 links or an
+unknown option raise :class:`ParameterError` naming the offending field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+
+class ParameterError(ValueError):
+    """A model parameter has an invalid value; the message names the parameter."""
+
+
+def _p(default: Any, unit: str, doc: str, *, choices: tuple[str, ...] | None = None,
+       minimum: float | None = None, maximum: float | None = None,
+       exclusive_min: bool = False) -> Any:
+    meta = {"unit": unit, "doc": doc, "choices": choices, "minimum": minimum,
+            "maximum": maximum, "exclusive_min": exclusive_min}
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    """All parameters of one swimming case (SI units unless the name says otherwise)."""
+
+    # --- the case axes --------------------------------------------------------------------------
+    E_Pa: float = _p(1.0e5, "Pa", "Young's modulus of the body (model §1.4)", minimum=0.0,
+                     exclusive_min=True)
+    D: float = _p(0.01, "1", "muscle actuation amplitude, fraction of sigma_ref (model §3.4)",
+                  minimum=0.0, maximum=1.0)
+    freq_Hz: float = _p(1.0, "Hz", "activation (= tail-beat) frequency f (model §3.1)",
+                        minimum=0.0, exclusive_min=True)
+    mu_b_Pa_s: float = _p(3.0e3, "Pa s", "body viscosity (Kelvin-Voigt, model §1.4)", minimum=0.0)
+
+    # --- body -----------------------------------------------------------------------------------
+    n_links: int = _p(40, "1", "number of rigid links N (model §1.1)", minimum=4)
+    length_m: float = _p(0.20, "m", "body length L", minimum=0.0, exclusive_min=True)
+    rho_body_kg_m3: float = _p(1000.0, "kg m-3", "body density", minimum=0.0, exclusive_min=True)
+    geometry: str = _p("swapped", "", "which semi-axis lies in the bending plane (model §7 A1/A2): "
+                       "'literal' = b lateral (w = b/2, Taylor radius a), "
+                       "'swapped' = a lateral (w = a/2, Taylor radius b)",
+                       choices=("literal", "swapped"))
+    inertia: str = _p("slice+rod", "", "link rotary inertia J_i: 'slice' = rho*I*h only, "
+                      "'slice+rod' = adds m h^2/12 (model §1.1)", choices=("slice", "slice+rod"))
+
+    # --- joints ---------------------------------------------------------------------------------
+    moment: str = _p("linear", "", "joint moment: 'linear' (study Eq. 11) or 'exact' "
+                     "(G_L L_L - G_R L_R) (model §1.3)", choices=("linear", "exact"))
+
+    # --- muscle ---------------------------------------------------------------------------------
+    muscle_model: str = _p("hill", "", "muscle force: 'hill' (CE-SE, chi = P/P0) or 'caf_only' "
+                           "(chi = CaF) (model §3.3, §7 A9)", choices=("hill", "caf_only"))
+    sigma_ref_Pa: float = _p(1.0e6, "Pa", "stress for D = 1 (model §3.4): 1 MPa = option B "
+                             "(D in MPa); option A would be P0 = 60.86 kPa", minimum=0.0)
+    lambda_act_L: float = _p(1.0, "L", "activation wavelength in body lengths (model §3.1)",
+                             minimum=0.0, exclusive_min=True)
+    duty: float = _p(0.36, "1", "stimulus duty cycle delta (model §3.1)", minimum=0.0,
+                     maximum=1.0, exclusive_min=True)
+    s_active_L: float = _p(0.1, "L", "muscles act on joints with s_j >= this (head passive)",
+                           minimum=0.0, maximum=1.0)
+    k1_per_s: float = _p(9.6, "s-1", "calcium release rate k1 (model §3.2, set P1)", minimum=0.0)
+    k2_per_s: float = _p(5.9, "s-1", "calcium re-uptake rate k2", minimum=0.0)
+    k3_per_s: float = _p(65.0, "s-1", "calcium binding rate k3", minimum=0.0)
+    k4_per_s: float = _p(45.0, "s-1", "calcium unbinding rate k4", minimum=0.0)
+    ca_C: float = _p(2.0, "1", "total calcium C", minimum=0.0)
+    ca_S: float = _p(6.0, "1", "SR uptake constant S", minimum=0.0)
+    P0_mN_mm2: float = _p(60.86, "mN mm-2", "maximal isometric stress P0", minimum=0.0,
+                          exclusive_min=True)
+    Lm0_mm: float = _p(2.7, "mm", "muscle reference length", minimum=0.0, exclusive_min=True)
+    mu_SE_mN_mm3: float = _p(600.0, "mN mm-3", "series-elastic stiffness", minimum=0.0,
+                             exclusive_min=True)
+    ls0_mm: float = _p(0.234, "mm", "series-elastic rest length", minimum=0.0)
+    lc0_mm: float = _p(2.6, "mm", "CE optimal length", minimum=0.0)
+    lambda2_per_mm2: float = _p(-2.23, "mm-2", "force-length curvature lambda_2")
+    alpha_p_s_mm: float = _p(1.33, "s mm-1", "eccentric force-velocity slope", minimum=0.0)
+    alpha_m_s_mm: float = _p(0.4, "s mm-1", "concentric force-velocity slope", minimum=0.0)
+    alpha_max: float = _p(1.8, "1", "eccentric force-velocity cap", minimum=1.0)
+    se_smooth_mm: float = _p(1.0e-3, "mm", "C^1 smoothing width of the SE slack (0 = exact max)",
+                             minimum=0.0)
+    fv_smooth_mN_mm2: float = _p(0.5, "mN mm-2", "C^1 blending width of the force-velocity "
+                                 "slope switch at v_c = 0 (0 = exact)", minimum=0.0)
+    B_ce_mN_s_mm3: float = _p(1.0, "mN s mm-3", "CE regularising damper B (model §3.3)",
+                              minimum=0.0, exclusive_min=True)
+
+    # --- fluid ----------------------------------------------------------------------------------
+    fluid: bool = _p(True, "", "Taylor resistive water forces on/off (model §2)")
+    rho_f_kg_m3: float = _p(1000.0, "kg m-3", "water density", minimum=0.0)
+    mu_f_Pa_s: float = _p(1.0e-3, "Pa s", "water dynamic viscosity", minimum=0.0)
+    C_D: float = _p(1.0, "1", "Taylor normal form-drag coefficient", minimum=0.0)
+    C_T: float = _p(2.7, "1", "Taylor tangential coefficient", minimum=0.0)
+    vn_eps_m_s: float = _p(0.0, "m s-1", "regularisation |v_n| -> sqrt(v_n^2 + eps^2) (0 = literal)",
+                           minimum=0.0)
+
+    # --- numerics -------------------------------------------------------------------------------
+    solver: str = _p("radau", "", "integrator: 'radau' (scipy Radau IIA stepper with the structured "
+                     "Jacobian and block-eliminated LU: the fast path), 'bdf' (same with BDF), "
+                     "'reference' (textbook solve_ivp Radau, dense finite-difference Jacobian)",
+                     choices=("radau", "bdf", "reference"))
+    rtol: float = _p(1.0e-3, "1", "solver relative tolerance", minimum=0.0, exclusive_min=True)
+    atol_scale: float = _p(1.0, "1", "multiplier on the component-wise absolute tolerances",
+                           minimum=0.0, exclusive_min=True)
+    dt_out_s: float = _p(1.0e-3, "s", "output interval in the analysis window", minimum=0.0,
+                         exclusive_min=True)
+    t_min_s: float = _p(12.0, "s", "minimum simulated time before steady state may be declared",
+                        minimum=0.0)
+    t_max_s: float = _p(40.0, "s", "maximum simulated time", minimum=0.0, exclusive_min=True)
+    min_cycles: int = _p(20, "1", "minimum number of cycles before steady state", minimum=1)
+    steady_tol: float = _p(2.0e-3, "1", "steady when cycle-mean speed changes by less than this "
+                           "(relative) between consecutive cycles", minimum=0.0,
+                           exclusive_min=True)
+    avg_cycles: int = _p(5, "1", "cycles averaged for the metrics", minimum=1)
+    wall_limit_s: float = _p(600.0, "s", "give up (status 'timeout') after this wall time",
+                             minimum=0.0, exclusive_min=True)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            meta = f.metadata
+            if f.type in ("bool",) or isinstance(f.default, bool):
+                if not isinstance(value, bool):
+                    raise ParameterError(f"parameter {f.name!r} must be true/false, got {value!r}")
+                continue
+            if meta.get("choices"):
+                if value not in meta["choices"]:
+                    raise ParameterError(f"parameter {f.name!r} = {value!r} is not one of "
+                                         f"{', '.join(meta['choices'])}")
+                continue
+            if isinstance(f.default, int):
+                if isinstance(value, bool) or not isinstance(value, int | float) \
+                        or float(value) != int(value):
+                    raise ParameterError(f"parameter {f.name!r} must be an integer, got {value!r}")
+                object.__setattr__(self, f.name, int(value))
+                value = int(value)
+            elif isinstance(f.default, float):
+                if isinstance(value, bool) or not isinstance(value, int | float):
+                    raise ParameterError(f"parameter {f.name!r} must be a number, got {value!r}")
+                object.__setattr__(self, f.name, float(value))
+                value = float(value)
+                if not math.isfinite(value):
+                    raise ParameterError(f"parameter {f.name!r} must be finite, got {value!r}")
+            lo, hi = meta.get("minimum"), meta.get("maximum")
+            if lo is not None and (value < lo or (meta.get("exclusive_min") and value == lo)):
+                rel = ">" if meta.get("exclusive_min") else ">="
+                raise ParameterError(f"parameter {f.name!r} = {value!r} must be {rel} {lo}")
+            if hi is not None and value > hi:
+                raise ParameterError(f"parameter {f.name!r} = {value!r} must be <= {hi}")
+        if self.t_max_s < self.t_min_s:
+            raise ParameterError(f"parameter 't_max_s' = {self.t_max_s} must be >= "
+                                 f"'t_min_s' = {self.t_min_s}")
+
+    # ---------------------------------------------------------------------------------------------
+    def replace(self, **changes: Any) -> ModelParams:
+        """Return a copy with some fields changed (validated again)."""
+        unknown = set(changes) - set(field_names())
+        if unknown:
+            raise ParameterError(f"unknown parameter(s): {', '.join(sorted(unknown))}")
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @property
+    def period_s(self) -> float:
+        return 1.0 / self.freq_Hz
+
+
+def field_names() -> list[str]:
+    return [f.name for f in fields(ModelParams)]
+
+
+def field_info() -> dict[str, dict[str, Any]]:
+    """name -> {unit, doc, choices, default} for every parameter."""
+    return {f.name: {**f.metadata, "default": f.default} for f in fields(ModelParams)}
+
+
+def coerce(name: str, text: str) -> Any:
+    """Convert a command-line string ``text`` to the type of parameter ``name``."""
+    info = field_info()
+    if name not in info:
+        raise ParameterError(f"unknown parameter {name!r}; known: {', '.join(field_names())}")
+    default = info[name]["default"]
+    if isinstance(default, bool):
+        low = text.strip().lower()
+        if low in ("1", "true", "on", "yes"):
+            return True
+        if low in ("0", "false", "off", "no"):
+            return False
+        raise ParameterError(f"parameter {name!r} must be true/false, got {text!r}")
+    if isinstance(default, int):
+        try:
+            as_float = float(text)
+        except ValueError:
+            raise ParameterError(f"parameter {name!r} must be an integer, got {text!r}") from None
+        if as_float != int(as_float):
+            raise ParameterError(f"parameter {name!r} must be an integer, got {text!r}")
+        return int(as_float)
+    if isinstance(default, float):
+        try:
+            return float(text)
+        except ValueError:
+            raise ParameterError(f"parameter {name!r} must be a number, got {text!r}") from None
+    return text
+
+
+# ---- canonical case identifiers -------------------------------------------------------------------
+
+def fmt_num(x: float) -> str:
+    """Canonical short spelling of a number for file names: 100000.0 -> '1e+05', 0.01 -> '0.01'.
+
+    Uses 6 significant digits, so float noise (0.1 + 0.2) disappears.
+    """
+    s = format(float(x), ".6g")
+    return s
+
+
+CASE_KEYS = ("E_Pa", "D", "freq_Hz", "mu_b_Pa_s", "n_links", "fluid")
+
+
+def case_id(E_Pa: float, D: float, freq_Hz: float, mu_b_Pa_s: float = 3.0e3,
+            n_links: int = 40, fluid: bool = True) -> str:
+    """Readable canonical id, e.g. ``E1e+05_D0.01_f1_mu3000_N40_water``."""
+    return (f"E{fmt_num(E_Pa)}_D{fmt_num(D)}_f{fmt_num(freq_Hz)}_mu{fmt_num(mu_b_Pa_s)}"
+            f"_N{int(n_links)}_{'water' if fluid else 'dry'}")
+
+
+def parse_case_id(cid: str) -> dict[str, Any]:
+    """Inverse of :func:`case_id`; raises ParameterError on a malformed id."""
+    parts = cid.split("_")
+    try:
+        if len(parts) != 6 or not (parts[0][0] == "E" and parts[1][0] == "D" and parts[2][0] == "f"
+                                   and parts[3][:2] == "mu" and parts[4][0] == "N"
+                                   and parts[5] in ("water", "dry")):
+            raise ValueError
+        return {"E_Pa": float(parts[0][1:]), "D": float(parts[1][1:]),
+                "freq_Hz": float(parts[2][1:]), "mu_b_Pa_s": float(parts[3][2:]),
+                "n_links": int(parts[4][1:]), "fluid": parts[5] == "water"}
+    except (ValueError, IndexError):
+        raise ParameterError(f"malformed case id {cid!r} (expected like "
+                             f"'{case_id(1e5, 0.01, 1.0)}')") from None

@@ -1,0 +1,7 @@
+"""Shared test settings: BLAS single-threaded (small matrices), Agg backend."""
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MPLBACKEND", "Agg")

@@ -1,0 +1,121 @@
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from eelpipe.chain import Chain
+from eelpipe.integrate import simulate_case
+from eelpipe.params import ModelParams
+
+
+def _spun_state(ch):
+    y = ch.initial_state()
+    N, nq = ch.N, ch.nq
+    y[2:nq] = 0.3 * np.sin(np.linspace(0, 3, N))
+    y[nq + 2:2 * nq] = 2.0 * np.cos(np.linspace(0, 2, N))
+    y[nq:nq + 2] = [0.1, -0.05]
+    return y
+
+
+def _invariants(ch, y):
+    q, qd = y[:ch.nq], y[ch.nq:2 * ch.nq]
+    x, yy = ch.positions(q)
+    vx, vy = ch.velocities(q, qd)
+    px, py = vx @ ch.m, vy @ ch.m
+    Lz = float((ch.m * (x * vy - yy * vx)).sum() + ch.J @ qd[2:])
+    E = float(ch.kinetic_energy(q, qd) + ch.elastic_energy(q))
+    return np.array([px, py]), Lz, E
+
+
+@pytest.mark.parametrize("moment", ["linear", "exact"])
+def test_conservation_without_water_muscle_damping(moment):
+    p = ModelParams(fluid=False, D=0.0, mu_b_Pa_s=0.0, muscle_model="caf_only", moment=moment)
+    ch = Chain(p)
+    y0 = _spun_state(ch)
+    sol = solve_ivp(ch.rhs, (0, 0.02), y0, method="DOP853", rtol=1e-12, atol=1e-14)
+    P0, L0, E0 = _invariants(ch, y0)
+    P1, L1, E1 = _invariants(ch, sol.y[:, -1])
+    assert np.max(np.abs(ch.elastic_energy(sol.y[:ch.nq, -1]))) > 1e-5     # it really bends
+    assert np.linalg.norm(P1 - P0) <= 1e-9 * np.linalg.norm(P0)
+    assert abs(L1 - L0) <= 1e-9 * abs(L0)
+    assert abs(E1 - E0) <= 1e-9 * E0
+
+
+class _ConstantCaF:
+    """Left muscles fully on, right ones off, forever."""
+
+    def __init__(self, n):
+        self.v = np.concatenate([np.ones(n), np.zeros(n)])
+
+    def caf(self, t):
+        return self.v, 0.0 * self.v
+
+
+def test_static_bending_matches_closed_form():
+    p = ModelParams(fluid=False, muscle_model="caf_only", D=0.01, sigma_ref_Pa=1e6)
+    ch = Chain(p)
+    ch.calcium = _ConstantCaF(ch.n_act)
+    res = simulate_case(p.replace(t_min_s=0.0, min_cycles=1, rtol=1e-8), chain=ch, t_end_s=4.0)
+    psi = np.diff(res.y[-1, 2:ch.nq])
+    fL = np.zeros(ch.N - 1)
+    fL[ch.active] = p.D * p.sigma_ref_Pa * ch.area_act
+    fR = np.zeros(ch.N - 1)
+    b = ch.body
+    # psi_j = -h (fL - fR) w / (2 k w^2 - h^2 (fL + fR)/4)   (model §1.5)
+    expected = -b.h * (fL - fR) * b.w / (2 * b.k * b.w**2 - b.h**2 * (fL + fR) / 4)
+    assert np.all(psi[ch.active] < 0)                              # bends to the left
+    np.testing.assert_allclose(psi, expected, rtol=1e-5, atol=1e-9)
+    # and at rest
+    assert np.max(np.abs(res.y[-1, ch.nq:2 * ch.nq])) < 1e-7
+
+
+@pytest.mark.parametrize("muscle_model", ["hill", "caf_only"])
+@pytest.mark.parametrize("moment", ["linear", "exact"])
+@pytest.mark.parametrize("fluid", [True, False])
+def test_fast_rhs_equals_reference(muscle_model, moment, fluid):
+    p = ModelParams(muscle_model=muscle_model, moment=moment, fluid=fluid)
+    ch = Chain(p)
+    y = _spun_state(ch)
+    if ch.hill:
+        y[ch.i_lc:ch.i_en] += 0.01 * np.sin(np.arange(ch.n_lc))
+    for t in (0.0, 0.3, 2.7, 25.3):
+        a, b = ch.rhs(t, y), ch.rhs_reference(t, y)
+        np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-11 * np.abs(b).max())
+
+
+@pytest.mark.parametrize("muscle_model", ["hill", "caf_only"])
+def test_structured_jacobian_keeps_the_stiff_blocks(muscle_model):
+    p = ModelParams(muscle_model=muscle_model, fluid=True, vn_eps_m_s=1e-3)
+    ch = Chain(p)
+    y = _spun_state(ch)
+    t = 0.37
+    Ja = ch.jac(t, y)
+    Jf = np.zeros_like(Ja)
+    for k in range(y.size):
+        d = 1e-7 * max(1.0, abs(y[k]))
+        yp, ym = y.copy(), y.copy()
+        yp[k] += d
+        ym[k] -= d
+        Jf[:, k] = (ch.rhs(t, yp) - ch.rhs(t, ym)) / (2 * d)
+    nq = ch.nq
+    blocks = [(slice(nq, 2 * nq), slice(2, nq), 2e-3), (slice(nq, 2 * nq), slice(nq, 2 * nq), 1e-5)]
+    if ch.hill:
+        lc = slice(ch.i_lc, ch.i_en)
+        blocks += [(slice(nq, 2 * nq), lc, 1e-6), (lc, slice(2, nq), 1e-6), (lc, lc, 1e-6)]
+    for rows, cols, tol in blocks:
+        A, F = Ja[rows, cols], Jf[rows, cols]
+        assert np.linalg.norm(A - F) <= tol * np.linalg.norm(F)
+
+
+@pytest.mark.parametrize("c", [2.0e3, 1.5e3 + 700j])
+def test_structured_lu_solves_the_newton_matrix(c):
+    ch = Chain(ModelParams())
+    y = _spun_state(ch)
+    J = ch.jac(0.2, y)
+    W = -J.astype(type(c))
+    W[np.diag_indices_from(W)] += c
+    r = np.random.default_rng(0).standard_normal(y.size)
+    x = ch.factor(W).solve(r)
+    np.testing.assert_allclose(W @ x, r, atol=1e-8 * np.abs(r).max())
+    Wb = np.eye(y.size) - (1.0 / c) * J            # BDF's form I - c J
+    xb = ch.factor(Wb).solve(r)
+    np.testing.assert_allclose(Wb @ xb, r, atol=1e-8 * np.abs(r).max())

@@ -1,0 +1,102 @@
+import itertools
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from eelpipe import muscle as mus
+from eelpipe.params import ModelParams
+
+
+@pytest.mark.parametrize(("f", "peak", "trough"),
+                         [(1, 0.99, 0.01), (2, 0.87, 0.07), (3, 0.75, 0.14), (5, 0.61, 0.24)])
+def test_caf_peak_and_trough(f, peak, trough):
+    """Steady isometric cycle, set P1, duty 0.36 (model §3.2 check values)."""
+    _, caf = mus.isometric_caf_cycle(f)
+    assert caf.max() == pytest.approx(peak, abs=0.01)
+    assert caf.min() == pytest.approx(trough, abs=0.01)
+
+
+def _direct(lag, p, t_end):
+    """Reference: integrate one muscle from rest, restarting at every stimulus switch."""
+    T = 1.0 / p.freq_Hz
+    sw = []
+    for k in range(-1, int(t_end * p.freq_Hz) + 2):
+        sw += [(k + lag) * T, (k + lag + p.duty) * T]
+    sw = sorted(x for x in set(sw) if 0 < x < t_end)
+    edges = [0.0, *sw, t_end]
+    y = np.zeros(2)
+    ts, cafs = [], []
+    for a, b in itertools.pairwise(edges):
+        u = float(mus.stimulus(0.5 * (a + b), np.array([lag]), p)[0])
+
+        def rhs(_t, yy, u=u):
+            dca, dcaf = mus.calcium_rhs(yy[0], yy[1], u, p)
+            return [dca, dcaf]
+        te = np.linspace(a, b, 7)
+        sol = solve_ivp(rhs, (a, b), y, method="DOP853", rtol=1e-11, atol=1e-13, t_eval=te)
+        ts.append(sol.t)
+        cafs.append(sol.y[1])
+        y = sol.y[:, -1]
+    return np.concatenate(ts), np.concatenate(cafs)
+
+
+@pytest.mark.parametrize("lag", [0.0, 0.1, 0.45, 0.7, 1.3])
+def test_table_matches_direct_integration(lag):
+    p = ModelParams(freq_Hz=2.0)
+    table = mus.CalciumTable(np.array([lag]), p)
+    t, caf_ref = _direct(lag, p, 6.0)
+    caf_tab = np.array([table.caf(tt)[0][0] for tt in t])
+    np.testing.assert_allclose(caf_tab, caf_ref, atol=2e-7)
+
+
+def test_table_is_c1_in_time():
+    p = ModelParams(freq_Hz=1.0)
+    table = mus.CalciumTable(np.array([0.2, 0.75]), p)
+    t = np.linspace(0.0, 8.0, 40001)
+    vals = np.array([table.caf(tt)[0] for tt in t])
+    ders = np.array([table.caf(tt)[1] for tt in t])
+    dt = t[1] - t[0]
+    # the value has no jumps and its derivative is the returned one
+    assert np.max(np.abs(np.diff(vals, axis=0))) < 0.01
+    np.testing.assert_allclose(np.diff(vals, axis=0) / dt, 0.5 * (ders[1:] + ders[:-1]),
+                               atol=2e-3)
+    # the derivative has no jumps either: |d2 CaF/dt2| <= k3 k1 C + ... ~ 2e3 s^-2 here
+    assert np.max(np.abs(np.diff(ders, axis=0))) < 2.0e3 * dt
+
+
+def test_hill_derivatives_match_finite_differences():
+    p = ModelParams()
+    rng = np.random.default_rng(3)
+    lc = p.Lm0_mm - p.ls0_mm + 0.05 * rng.standard_normal(50)
+    Lm = p.Lm0_mm * (1 + 0.03 * rng.standard_normal(50))
+    caf = rng.uniform(0, 1, 50)
+    h = mus.hill(Lm, lc, caf, p, derivatives=True)
+    e = 1e-7
+    dvc_dlc = (mus.hill(Lm, lc + e, caf, p)["vc"] - mus.hill(Lm, lc - e, caf, p)["vc"]) / (2 * e)
+    dP_dLm = (mus.hill(Lm + e, lc, caf, p)["P"] - mus.hill(Lm - e, lc, caf, p)["P"]) / (2 * e)
+    np.testing.assert_allclose(h["dvc_dlc"], dvc_dlc, rtol=1e-4, atol=1e-3)
+    np.testing.assert_allclose(h["dP_dLm"], dP_dLm, rtol=1e-4, atol=1e-3)
+
+
+def test_ce_velocity_branches():
+    p = ModelParams(fv_smooth_mN_mm2=0.0)
+    lc = np.full(3, p.lc0_mm)
+    caf = np.ones(3)
+    F = p.P0_mN_mm2
+    P = np.array([0.5 * F, F, 1.2 * F])
+    v = mus.ce_velocity(P, lc, caf, p)
+    assert v[0] < 0 and v[1] == 0 and v[2] > 0                     # shorten / hold / lengthen
+    # the series condition holds on each branch: B v + F alpha(v) = P
+    alpha = np.where(v >= 0, np.minimum(1 + p.alpha_p_s_mm * v, p.alpha_max), 1 + p.alpha_m_s_mm * v)
+    np.testing.assert_allclose(p.B_ce_mN_s_mm3 * v + F * alpha, P, rtol=1e-12)
+    np.testing.assert_allclose(mus.hill(np.full(3, 0.0), lc, caf, p)["P"], 0.0)  # slack SE
+
+
+def test_stimulus_travels_head_to_tail():
+    p = ModelParams()
+    s = np.array([0.02, 0.1, 0.2])
+    lag = mus.stimulus_phase_lag(s, p)
+    assert np.all(np.diff(lag) > 0)
+    assert mus.stimulus(0.0, np.array([0.0]), p)[0] == 1.0
+    assert mus.stimulus(0.37, np.array([0.0]), p)[0] == 0.0

@@ -1,0 +1,116 @@
+"""Short swimming runs of the full model (Hill muscle, water on)."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from eelpipe import io
+from eelpipe.integrate import simulate_case
+from eelpipe.params import ModelParams
+
+F_HZ = 1.0
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    p = ModelParams(freq_Hz=F_HZ, avg_cycles=3, t_min_s=0.0, min_cycles=1)
+    res = simulate_case(p, t_end_s=5.0)
+    return res, io.build_dataset(res)
+
+
+def test_swims_head_first(short_run):
+    res, ds = short_run
+    assert res.status == "ok"
+    # COM displacement over the window points from the tail towards the head
+    d = np.array([ds.com_x.values[-1] - ds.com_x.values[0], ds.com_y.values[-1] - ds.com_y.values[0]])
+    head = np.array([ds.midline_x.values[:, 0].mean(), ds.midline_y.values[:, 0].mean()])
+    tail = np.array([ds.midline_x.values[:, -1].mean(), ds.midline_y.values[:, -1].mean()])
+    assert d @ (head - tail) > 0
+    assert d[0] < 0                                   # starts pointing to +x, swims toward -x
+    assert float(ds.speed_BL_per_s) > 0.02
+
+
+def test_lateral_com_velocity_oscillates_at_f(short_run):
+    _, ds = short_run
+    assert float(ds.lateral_com_freq_Hz) == pytest.approx(F_HZ, rel=0.05)
+    assert float(ds.forward_com_freq_Hz) == pytest.approx(2 * F_HZ, rel=0.05)
+
+
+def test_energy_balance_over_a_cycle(short_run):
+    """Muscle work = fluid dissipation + internal damping (+ change of mechanical energy)."""
+    res, ds = short_run
+    W = ds.cycle_muscle_work.values[-1]
+    out = ds.cycle_fluid_dissipation.values[-1] + ds.cycle_damping_dissipation.values[-1]
+    ch = res.chain
+    yc = res.y_cycle[-2:]
+    Emech = ch.kinetic_energy(yc[:, :ch.nq], yc[:, ch.nq:2 * ch.nq]) + ch.elastic_energy(yc[:, :ch.nq])
+    assert W > 0 and out > 0
+    assert abs(W - out - (Emech[1] - Emech[0])) <= 0.01 * W
+    assert abs(W - out) <= 0.01 * W                 # a late cycle is close to periodic
+    assert abs(float(ds.energy_balance_rel_error)) < 0.01
+
+
+def test_case_file_is_self_describing(short_run, tmp_path):
+    _, ds = short_run
+    path = io.write_case(ds, tmp_path / "case.nc")
+    back = xr.open_dataset(path, engine="netcdf4")
+    try:
+        for name, var in {**back.data_vars, **back.coords}.items():
+            assert "units" in var.attrs and "long_name" in var.attrs, name
+        assert back.attrs["status"] == "ok"
+        assert back.attrs["param_E_Pa"] == 1.0e5
+        assert np.allclose(np.diff(back.time.values), 1e-3)
+        assert float(back.speed_BL_per_s) == pytest.approx(float(ds.speed_BL_per_s))
+    finally:
+        back.close()
+    assert not list(tmp_path.glob("*.tmp.nc"))
+
+
+def test_rewriting_gives_identical_bytes(short_run, tmp_path):
+    _, ds = short_run
+    a = io.write_case(ds, tmp_path / "a.nc").read_bytes()
+    b = io.write_case(ds, tmp_path / "b.nc").read_bytes()
+    assert a == b
+
+
+def _cli(*args, check=False):
+    return subprocess.run([sys.executable, "-m", "eelpipe.cli", *args], capture_output=True,
+                          text=True, check=check)
+
+
+def test_cli_simulate_and_metrics(tmp_path):
+    out = tmp_path / "c.nc"
+    r = _cli("simulate", "--E-Pa", "1.0e5", "--D", "0.01", "--freq-Hz", "2", "--t-end-s", "1.5",
+             "--set", "avg_cycles=2", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "cycle" in r.stderr                      # progress shown
+    m = json.loads(_cli("metrics", str(out), check=True).stdout)
+    for key in ("speed_BL_per_s", "wave_speed_BL_per_s", "efficiency", "traveling_index", "status"):
+        assert key in m
+    assert m["status"] == "ok" and m["speed_BL_per_s"] > 0
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (["--E-Pa", "-5"], "E_Pa"), (["--D", "2"], "'D'"), (["--n-links", "3"], "n_links"),
+    (["--set", "muscle_model=hil"], "muscle_model"), (["--set", "nosuch=1"], "nosuch"),
+    (["--set", "E_Pa"], "NAME=VALUE"),
+])
+def test_cli_bad_arguments(tmp_path, args, needle):
+    r = _cli("simulate", *args, "--out", str(tmp_path / "x.nc"))
+    assert r.returncode == 2
+    assert needle in r.stderr
+    assert not (tmp_path / "x.nc").exists()
+
+
+def test_buckling_case_is_recorded_not_crashed(tmp_path):
+    out = tmp_path / "b.nc"
+    r = _cli("simulate", "--E-Pa", "2e3", "--D", "0.18", "--freq-Hz", "1", "--t-end-s", "2",
+             "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    m = json.loads(_cli("metrics", str(out), check=True).stdout)
+    assert m["status"] == "buckled"
+    assert m["speed_BL_per_s"] is None
