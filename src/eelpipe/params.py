@@ -84,9 +84,9 @@ class ModelParams:
     alpha_p_s_mm: float = _p(1.33, "s mm-1", "eccentric force-velocity slope", minimum=0.0)
     alpha_m_s_mm: float = _p(0.4, "s mm-1", "concentric force-velocity slope", minimum=0.0)
     alpha_max: float = _p(1.8, "1", "eccentric force-velocity cap", minimum=1.0)
-    se_smooth_mm: float = _p(1.0e-3, "mm", "C^1 smoothing width of the SE slack (0 = exact max)",
+    se_smooth_mm: float = _p(0.0, "mm", "C^1 smoothing width of the SE slack (0 = exact max)",
                              minimum=0.0)
-    fv_smooth_mN_mm2: float = _p(0.5, "mN mm-2", "C^1 blending width of the force-velocity "
+    fv_smooth_mN_mm2: float = _p(0.0, "mN mm-2", "C^1 blending width of the force-velocity "
                                  "slope switch at v_c = 0 (0 = exact)", minimum=0.0)
     B_ce_mN_s_mm3: float = _p(1.0, "mN s mm-3", "CE regularising damper B (model §3.3)",
                               minimum=0.0, exclusive_min=True)

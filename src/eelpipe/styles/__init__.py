@@ -1,0 +1,1 @@
+"""Matplotlib style sheets shipped with eelpipe (``matplotlib.style.use("eelpipe.styles.paper")``)."""
