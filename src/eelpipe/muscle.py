@@ -197,15 +197,14 @@ def isometric_caf_cycle(freq_Hz: float, p: ModelParams | None = None,
 # ---- §3.3 Hill CE-SE model ------------------------------------------------------------------------
 
 def smooth_pos(x: Array, eps: float) -> tuple[Array, Array]:
-    """C^1 positive part and its derivative: 0 (x <= 0), x^2/(2 eps) (0 < x < eps), x - eps/2.
+    """Smooth positive part and its derivative: softplus eps*log(1 + exp(x/eps)) (C^inf).
 
-    ``eps = 0`` gives the exact max(x, 0).
+    ``eps = 0`` gives the exact max(x, 0) (derivative: Heaviside).
     """
     if eps <= 0.0:
         return np.maximum(x, 0.0), (x > 0.0).astype(float)
-    xc = np.clip(x, 0.0, eps)
-    val = np.where(x >= eps, x - 0.5 * eps, xc * xc / (2.0 * eps))
-    return val, xc / eps
+    z = x / eps
+    return eps * np.logaddexp(0.0, z), 0.5 * (1.0 + np.tanh(0.5 * z))
 
 
 def hill_force_length(lc_mm: Array, p: ModelParams) -> Array:
@@ -225,7 +224,7 @@ def hill(Lm_mm: Array, lc_mm: Array, caf: Array, p: ModelParams, derivatives: bo
 
     Series condition regularised by a CE damper B: B v_c + F alpha(v_c) = P, F = P0 lambda CaF.
     alpha(v) = 1 + alpha_p v (v >= 0, capped at alpha_max), 1 + alpha_m v (v < 0). The slope
-    switch at v = 0 is blended C^1 over |P - F| < ``fv_smooth_mN_mm2`` (0 = exact), so that
+    switch at v = 0 is blended with tanh((P - F)/``fv_smooth_mN_mm2``) (0 = exact), so that
     v_c = (P - F)/(B + a(P - F) F) with a blended between alpha_m and alpha_p.
     Returns P, vc and, if ``derivatives``, dP_dLm, dP_dlc, dvc_dP, dvc_dlc.
     """
@@ -239,9 +238,9 @@ def hill(Lm_mm: Array, lc_mm: Array, caf: Array, p: ModelParams, derivatives: bo
     x = P - F
     w = p.fv_smooth_mN_mm2
     if w > 0.0:
-        r = np.clip((x + w) / (2.0 * w), 0.0, 1.0)
-        sm = r * r * (3.0 - 2.0 * r)                 # smoothstep, C^1
-        dsm = np.where((r > 0.0) & (r < 1.0), 6.0 * r * (1.0 - r) / (2.0 * w), 0.0)
+        th = np.tanh(x / w)
+        sm = 0.5 * (1.0 + th)                        # smooth switch of the slope, C^inf
+        dsm = 0.5 * (1.0 - th * th) / w
     else:
         sm = (x >= 0.0).astype(float)
         dsm = np.zeros_like(x)
@@ -275,8 +274,7 @@ def ce_velocity(P: Array, lc_mm: Array, caf: Array, p: ModelParams) -> Array:
     x = P - F
     w = p.fv_smooth_mN_mm2
     if w > 0.0:
-        r = np.clip((x + w) / (2.0 * w), 0.0, 1.0)
-        sm = r * r * (3.0 - 2.0 * r)
+        sm = 0.5 * (1.0 + np.tanh(x / w))
     else:
         sm = (x >= 0.0).astype(float)
     a = p.alpha_m_s_mm + (p.alpha_p_s_mm - p.alpha_m_s_mm) * sm
