@@ -114,3 +114,15 @@ def test_buckling_case_is_recorded_not_crashed(tmp_path):
     m = json.loads(_cli("metrics", str(out), check=True).stdout)
     assert m["status"] == "buckled"
     assert m["speed_BL_per_s"] is None
+
+
+@pytest.mark.slow
+def test_speed_converges_in_solver_tolerance():
+    """The default rtol (1e-3) gives the same COM displacement as rtol 1e-5 within 0.1 %."""
+    out = {}
+    for rtol in (1e-3, 1e-5):
+        res = simulate_case(ModelParams(rtol=rtol, t_min_s=0.0, min_cycles=1), t_end_s=2.0)
+        ch = res.chain
+        x, y = ch.com(res.y_cycle[:, :ch.nq])
+        out[rtol] = np.hypot(x[-1] - x[0], y[-1] - y[0])
+    assert out[1e-3] == pytest.approx(out[1e-5], rel=1e-3)

@@ -143,33 +143,39 @@ class Chain:
         LL = self.w * c2 - 0.5 * self.h * s2
         return dR, dL, dRd, dLd, LR, LL
 
-    def muscle_chi(self, t: float, lc: Array, dL_act: Array, dR_act: Array,
+    def muscle_chi(self, t: float | Array, lc: Array, dL_act: Array, dR_act: Array,
                    ) -> tuple[Array, Array, Array, Array]:
-        """Normalised muscle output chi (left, right) at active joints and dl_c/dt (mm/s)."""
+        """Normalised muscle output chi (left, right) at active joints and dl_c/dt (mm/s).
+
+        Works on one time (1-D arrays) or on many (``t`` of shape (nt,), arrays (nt, ...)).
+        """
         caf, _ = self.calcium.caf(t)
-        if not self.hill:
-            n = self.n_act
-            return caf[:n], caf[n:], np.zeros(0), caf
-        p = self.p
-        Lm = p.Lm0_mm * (1.0 + np.concatenate([dL_act, dR_act]))      # L_m = L_m0 (1 + Delta)
-        hl = mus.hill(Lm, lc, caf, p)                                 # SE stress (mN/mm^2)
-        P, vc = hl["P"], hl["vc"]
-        chi = P / p.P0_mN_mm2                                          # chi = P/P0 (§3.3)
         n = self.n_act
-        return chi[:n], chi[n:], vc, caf
+        if not self.hill:
+            return caf[..., :n], caf[..., n:], np.zeros(0), caf
+        p = self.p
+        Lm = p.Lm0_mm * (1.0 + np.concatenate([dL_act, dR_act], axis=-1))  # L_m = L_m0 (1 + Delta)
+        hl = mus.hill(Lm, lc, caf, p)                                      # SE stress (mN/mm^2)
+        P, vc = hl["P"], hl["vc"]
+        chi = P / p.P0_mN_mm2                                               # chi = P/P0 (§3.3)
+        return chi[..., :n], chi[..., n:], vc, caf
 
     # ---- joint moments (§1.3) ----------------------------------------------------------------
-    def joint_terms(self, t: float, q: Array, qd: Array, lc: Array) -> dict[str, Array]:
-        phi, om = q[2:], qd[2:]
-        psi = phi[1:] - phi[:-1]
-        psid = om[1:] - om[:-1]
+    def joint_terms(self, t: float | Array, q: Array, qd: Array, lc: Array) -> dict[str, Array]:
+        """Joint strains, muscle forces and moment parts (§1.3); readable reference version.
+
+        One state (q, qd 1-D) or many at once (t (nt,), q and qd (nt, N+2), lc (nt, n_lc)).
+        """
+        phi, om = q[..., 2:], qd[..., 2:]
+        psi = phi[..., 1:] - phi[..., :-1]
+        psid = om[..., 1:] - om[..., :-1]
         dR, dL, dRd, dLd, LR, LL = self.strains(psi, psid)
         act = self.active
-        chiL, chiR, vc, caf = self.muscle_chi(t, lc, dL[act], dR[act])
-        fL = np.zeros(self.N - 1)
-        fR = np.zeros(self.N - 1)
-        fL[act] = self.force_scale * self.area_act * chiL
-        fR[act] = self.force_scale * self.area_act * chiR
+        chiL, chiR, vc, caf = self.muscle_chi(t, lc, dL[..., act], dR[..., act])
+        fL = np.zeros(psi.shape)
+        fR = np.zeros(psi.shape)
+        fL[..., act] = self.force_scale * self.area_act * chiL
+        fR[..., act] = self.force_scale * self.area_act * chiR
         h = self.h
         if self.exact:
             # M_j = G_L L_L - G_R L_R, G = f + k Delta + gamma Delta_dot (Eqs. 5-10, sign A5)

@@ -26,6 +26,11 @@ FULL_RECORD_DT_S = 0.01
 OK_STATUSES = ("ok", "not_steady")
 
 
+#: plot-only time series stored in single precision (everything the metrics use stays float64)
+FLOAT32_VARS = ("midline_x", "midline_y", "body_x", "active_moment", "muscle_force_left",
+                "muscle_force_right")
+
+
 def _var(dims: tuple[str, ...] | str, data: Any, units: str, long_name: str) -> xr.Variable:
     return xr.Variable(dims, np.asarray(data), {"units": units, "long_name": long_name})
 
@@ -83,16 +88,11 @@ def build_dataset(res: Any) -> xr.Dataset:
         e = np.array([-1.0, 0.0])
     bx, by = body_frame(px, py, cx, cy, e)
     psi = q[:, 3:] - q[:, 2:-1]
-    n_lc = ch.n_lc
-    fL = np.zeros((tw.size, ch.N - 1))
-    fR = np.zeros_like(fL)
-    Mmus = np.zeros_like(fL)
-    for n in range(tw.size):       # post-processing only (not the hot path)
-        jt = ch.joint_terms(float(tw[n]), q[n], qd[n], Yw[n, ch.i_lc:ch.i_lc + n_lc])
-        fL[n], fR[n], Mmus[n] = jt["fL"], jt["fR"], jt["M_mus"]
+    jt = ch.joint_terms(tw, q, qd, Yw[:, ch.i_lc:ch.i_en])
+    fL, fR, Mmus = jt["fL"], jt["fR"], jt["M_mus"]
     keff = ch.EI[None, :] - 0.25 * ch.h**2 * (fL + fR)
-    stimL = np.zeros_like(fL)
-    stimR = np.zeros_like(fL)
+    stimL = np.zeros(fL.shape, dtype=np.int8)
+    stimR = np.zeros(fL.shape, dtype=np.int8)
     stimL[:, ch.active] = stimulus(tw[:, None], ch.lag_L[None, :], p)
     stimR[:, ch.active] = stimulus(tw[:, None], ch.lag_R[None, :], p)
     W = Yw[:, ch.i_en:ch.i_en + 3]
@@ -144,7 +144,6 @@ def build_dataset(res: Any) -> xr.Dataset:
         "muscle_force_right": _var(("time", "joint"), fR, "N", "right muscle force f_R"),
         "stimulus_left": _var(("time", "joint"), stimL, "1", "left stimulus (square pulse)"),
         "stimulus_right": _var(("time", "joint"), stimR, "1", "right stimulus (square pulse)"),
-        "k_eff": _var(("time", "joint"), keff, "N m2", "effective joint bending stiffness"),
         "work_muscle": _var("time", W[:, 0], "J", "cumulative muscle work since t = 0"),
         "work_fluid": _var("time", W[:, 1], "J", "cumulative fluid dissipation since t = 0"),
         "work_damping": _var("time", W[:, 2], "J", "cumulative viscous body dissipation"),
@@ -155,9 +154,13 @@ def build_dataset(res: Any) -> xr.Dataset:
         "cycle_damping_dissipation": _var("cycle", cyc_W[:, 2], "J",
                                           "body-viscosity dissipation per cycle"),
     }
+    for name in FLOAT32_VARS:
+        data[name] = data[name].astype(np.float32)
     ds = xr.Dataset(data, coords=coords)
     ds.attrs.update(_attrs(res))
     metrics = case_metrics(ds) if k_avg >= 1 else nan_metrics()
+    if k_avg >= 1:
+        metrics["k_eff_min_N_m2"] = float(keff.min())
     for k, v in metrics.items():
         units, long_name = METRIC_UNITS[k]
         ds[k] = _var((), v, units, long_name)

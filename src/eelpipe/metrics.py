@@ -151,7 +151,7 @@ def case_metrics(ds: Any) -> dict[str, float]:
     dE = Emech[-1] - Emech[0]
     bal = (work - fluid - damp - dE) / work if work != 0 else float("nan")
     amp = 0.5 * (by.max(axis=0) - by.min(axis=0))
-    keff = float(ds["k_eff"].values.min()) if "k_eff" in ds else float("nan")
+    keff = float(ds["k_eff_min_N_m2"]) if "k_eff_min_N_m2" in ds else float("nan")
     out = {
         "speed_BL_per_s": U / L,
         "speed_m_per_s": U,

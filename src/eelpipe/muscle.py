@@ -162,9 +162,12 @@ class CalciumTable:
         self._dval_scale = f * n_per_cycle                             # d(local)/dt
 
     # -------------------------------------------------------------------------------------------
-    def caf(self, t_s: float) -> tuple[Array, Array]:
-        """CaF and dCaF/dt (1/s) of every muscle at time ``t_s`` (C^1 Hermite interpolation)."""
-        x = (self.f * t_s + self.offset) * self.n_per_cycle          # local grid coordinate
+    def caf(self, t_s: float | Array) -> tuple[Array, Array]:
+        """CaF and dCaF/dt (1/s) of every muscle at time ``t_s`` (C^1 Hermite interpolation).
+
+        Scalar ``t_s`` -> arrays (n_muscles,); array (nt,) -> arrays (nt, n_muscles).
+        """
+        x = (self.f * np.asarray(t_s)[..., None] + self.offset) * self.n_per_cycle
         n_tab, npc = self.n_tab, self.n_per_cycle
         past = x >= n_tab
         if past.any():                                               # periodic orbit afterwards
