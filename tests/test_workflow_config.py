@@ -1,0 +1,351 @@
+"""The Snakemake workflow: config schema, case ids, case counts (dry runs through the CLI).
+
+Snakemake is only ever called as ``python -m snakemake`` in a subprocess, in a temporary copy of
+``workflow/`` and ``config/`` so that no ``.snakemake/`` or results appear in the repository.
+Tests that execute jobs for real are marked ``workflow``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from eelpipe.figures.registry import REGISTRY
+from eelpipe.params import CASE_KEYS, case_id, field_info, fmt_num, parse_case_id
+
+REPO = Path(__file__).resolve().parents[1]
+#: what the workflow can build: the registry figures, then the animation
+TARGETS = [n for n in REGISTRY if n != "animation"] + ["animation"]
+SCHEMA = REPO / "workflow" / "schemas" / "config.schema.yaml"
+
+
+# ---- helpers ---------------------------------------------------------------------------------------
+
+@pytest.fixture
+def wf(tmp_path):
+    """A scratch copy of the workflow and its configs; returns its directory."""
+    shutil.copy2(REPO / "Snakefile", tmp_path / "Snakefile")
+    shutil.copytree(REPO / "workflow", tmp_path / "workflow",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO / "config", tmp_path / "config")
+    return tmp_path
+
+
+def snakemake(cwd: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    """``python -m snakemake`` with the default workflow profile (cores 2, greedy scheduler)."""
+    profile = ["--workflow-profile", "workflow/profiles/default"]
+    return subprocess.run([sys.executable, "-m", "snakemake", *profile, *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=timeout, check=False)
+
+
+def job_counts(output: str) -> dict[str, int]:
+    """Parse the 'Job stats' table of a dry run."""
+    counts: dict[str, int] = {}
+    block = output.split("Job stats:", 1)[1]
+    for line in block.splitlines()[3:]:
+        m = re.fullmatch(r"(\w+)\s+(\d+)", line.strip())
+        if not m:
+            break
+        counts[m.group(1)] = int(m.group(2))
+    return counts
+
+
+SMOKE_TEXT = (REPO / "config" / "smoke.yaml").read_text()
+
+
+def smoke_with(old: str, new: str) -> str:
+    assert old in SMOKE_TEXT, old
+    return SMOKE_TEXT.replace(old, new, 1)
+
+
+# ---- schema rejections -----------------------------------------------------------------------------
+
+BAD_CONFIGS = {
+    "typo_top_level_key": (SMOKE_TEXT + "\nsim_overide: {t_max_s: 3.0}\n", ["sim_overide"]),
+    "typo_grid_key": (smoke_with("  fig18:\n    E_Pa:", "  fig18:\n    E_pa:"), ["E_pa"]),
+    "typo_sim_override": (smoke_with("  t_max_s: 3.0", "  t_max: 3.0"), ["t_max"]),
+    "yaml_1e5_is_a_string": (smoke_with("baseline:\n  E_Pa: 1.0e+5", "baseline:\n  E_Pa: 1e5"),
+                             ["'1e5' is not of type 'number'", "['baseline']['E_Pa']"]),
+    "yaml_1e5_in_a_grid": (smoke_with("    E_Pa: [1.0e+4, 1.0e+5]", "    E_Pa: [1.0e+4, 1e5]"),
+                           ["'1e5' is not of type 'number'", "['fig18']['E_Pa'][1]"]),
+    "negative_E": (smoke_with("baseline:\n  E_Pa: 1.0e+5", "baseline:\n  E_Pa: -1.0e+5"),
+                   ["['baseline']['E_Pa']", "minimum"]),
+    "D_above_one": (smoke_with("    D: &D_lines [0.05, 0.11]", "    D: &D_lines [0.05, 1.1]"),
+                    ["['D'][1]", "maximum"]),
+    "empty_grid": (smoke_with("    E_Pa: [1.0e+4, 1.0e+5]", "    E_Pa: []"),
+                   ["['fig18']['E_Pa']", "non-empty"]),
+    "unknown_figure": (smoke_with("fig18, animation]", "fig18, fig99, animation]"),
+                       ["fig99", "['figures']"]),
+    "range_without_num": (smoke_with("num: 3}}]", "nm: 3}}]"), ["nm"]),
+    "range_stop_below_start": (smoke_with("{start: 1.0e+3, stop: 1.0e+5, num: 3}",
+                                          "{start: 1.0e+5, stop: 1.0e+3, num: 3}"),
+                               ["grids.fig14.E_Pa[0].log", "smaller than start"]),
+    "t_max_below_t_min": (smoke_with("  t_max_s: 3.0", "  t_max_s: 1.0"), ["t_max_s"]),
+    "n_links_not_integer": (smoke_with("  n_links: 40", "  n_links: 40.5"), ["n_links"]),
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD_CONFIGS))
+def test_bad_config_is_rejected_naming_the_key(wf, name):
+    text, expected = BAD_CONFIGS[name]
+    bad = wf / "bad.yaml"
+    bad.write_text(text)
+    res = snakemake(wf, "-n", "--configfile", str(bad))
+    out = res.stdout + res.stderr
+    assert res.returncode != 0, out
+    for fragment in expected:
+        assert fragment in out, f"{fragment!r} not in:\n{out}"
+    assert "simulate" not in job_stats_or_empty(out)
+
+
+def job_stats_or_empty(out: str) -> dict[str, int]:
+    return job_counts(out) if "Job stats:" in out else {}
+
+
+def test_schema_lists_exactly_the_registry_figures():
+    schema = yaml.safe_load(SCHEMA.read_text())
+    names = schema["properties"]["figures"]["items"]["enum"]
+    assert names == TARGETS
+    assert schema["properties"]["figures"]["default"] == names
+    config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    assert config["figures"] == names
+
+
+def test_schema_sim_overrides_match_model_params():
+    """The generated sim_overrides block lists every ModelParams field except the case axes
+    (on failure run: python workflow/scripts/sync_config_schema.py)."""
+    res = subprocess.run([sys.executable, "workflow/scripts/sync_config_schema.py", "--check"],
+                         cwd=REPO, capture_output=True, text=True, check=False)
+    assert res.returncode == 0, res.stdout + res.stderr
+    props = yaml.safe_load(SCHEMA.read_text())["properties"]["sim_overrides"]["properties"]
+    info = {k: v for k, v in field_info().items() if k not in CASE_KEYS}
+    assert sorted(props) == sorted(info)
+    for name, meta in info.items():
+        default = meta["default"]
+        if isinstance(default, bool):
+            assert props[name]["type"] == "boolean", name
+        elif meta.get("choices"):
+            assert props[name]["enum"] == list(meta["choices"]), name
+        elif isinstance(default, int):
+            assert props[name]["type"] == "integer", name
+        else:
+            assert props[name]["type"] == "number", name
+
+
+def test_every_number_in_the_schema_is_typed():
+    """Closed mappings everywhere; every leaf value type-checked."""
+    schema = yaml.safe_load(SCHEMA.read_text())
+
+    def walk(node, where):
+        if isinstance(node, dict) and "if" in node:
+            node = {k: v for k, v in node.items() if k != "if"}  # `if: {type: object}` tests
+        if isinstance(node, dict):
+            if node.get("type") == "object" or "properties" in node:
+                assert node.get("additionalProperties") is False, where
+            for k, v in node.items():
+                walk(v, f"{where}/{k}")
+        elif isinstance(node, list):
+            for i, v in enumerate(node):
+                walk(v, f"{where}[{i}]")
+
+    walk(schema, "#")
+
+
+# ---- case ids --------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("params", [
+    (1.0e5, 0.01, 1.0, 3000.0, 40, True),
+    (1.0e6, 0.18, 5.0, 3000.0, 40, True),
+    (17782.794100389228, 0.05, 0.5, 3000.0, 40, False),
+    (2.0e3, 0.1 + 0.2, 0.1 + 0.2, 0.0, 20, True),
+    (1.0e-3, 1.0, 4.75, 1.5e4, 4, False),
+])
+def test_case_id_round_trip(params):
+    cid = case_id(*params)
+    back = parse_case_id(cid)
+    assert list(back) == list(CASE_KEYS)
+    assert case_id(**back) == cid
+    for key, value in zip(CASE_KEYS, params, strict=True):
+        if isinstance(value, float):
+            assert back[key] == float(fmt_num(value))
+            assert math.isclose(back[key], value, rel_tol=1e-5)
+        else:
+            assert back[key] == value
+
+
+def test_case_id_float_noise_and_spelling():
+    assert case_id(1.0e5, 0.1 + 0.2, 1.0) == case_id(100000, 0.3, 1) \
+        == "E100000_D0.3_f1_mu3000_N40_water"
+    assert case_id(1.0e6, 0.01, 2.5, fluid=False) == "E1e+06_D0.01_f2.5_mu3000_N40_dry"
+
+
+# ---- dry runs ----------------------------------------------------------------------------------------
+
+def _expand(value):
+    """Independent re-implementation of the grid syntax (numpy), for the count check."""
+    import numpy as np
+
+    items = value if isinstance(value, list) else [value]
+    out = set()
+    for item in items:
+        if isinstance(item, dict) and "log" in item:
+            r = item["log"]
+            vals = np.logspace(np.log10(r["start"]), np.log10(r["stop"]), r["num"])
+        elif isinstance(item, dict):
+            r = item["linear"]
+            vals = np.arange(r["start"], r["stop"] + r["step"] / 2, r["step"])
+        else:
+            vals = [item]
+        out.update(float(fmt_num(v)) for v in vals)
+    return sorted(out)
+
+
+def expected_cases(config: dict) -> set[str]:
+    g = config["grids"]
+    b = config["baseline"]
+    cd = config.get("case_defaults", {})
+    mu, n = cd.get("mu_b_Pa_s", 3000.0), cd.get("n_links", 40)
+
+    def ids(E, D, f, fluid=True):
+        return {case_id(e, d, ff, mu, n, fluid) for e in E for d in D for ff in f}
+
+    cases = ids([b["E_Pa"]], [b["D"]], [b["freq_Hz"]])
+    for fig in ("fig10", "fig11", "fig12", "fig13"):
+        cases |= ids(_expand(g[fig]["E_Pa"]), _expand(g[fig]["D"]), _expand(g[fig]["freq_Hz"]))
+    f14 = g["fig14"]
+    cases |= ids(_expand(f14["E_Pa"]) + _expand(f14["envelope_E_Pa"]), [f14["D"]],
+                 [f14["freq_Hz"]])
+    f15 = g["fig15"]
+    cases |= ids([f15["E_Pa"]], [f15["D"]],
+                 _expand(f15["freq_Hz"]) + _expand(f15["envelope_freq_Hz"]))
+    for fig in ("fig16", "fig17"):
+        cases |= ids([*_expand(g[fig]["E_Pa"]), g[fig]["E_soft_Pa"]], _expand(g[fig]["D"]),
+                     _expand(g[fig]["freq_Hz"]))
+    f18 = g["fig18"]
+    for fluid in (True, False):
+        cases |= ids(_expand(f18["E_Pa"]), [f18["D"]], [f18["freq_Hz"]], fluid)
+    return cases
+
+
+def test_full_config_dry_run_counts_unique_cases(wf):
+    res = snakemake(wf, "-n")
+    out = res.stdout + res.stderr
+    assert res.returncode == 0, out
+    counts = job_counts(out)
+    config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    n_expected = len(expected_cases(config))
+    assert counts["simulate"] == n_expected
+    assert 1000 <= n_expected <= 1500
+    assert counts["aggregate"] == 1 and counts["all"] == 1
+    for name in TARGETS:
+        assert counts[name] == 1, name
+    assert counts["figure_spec"] == len(TARGETS)
+    # the number quoted in config/config.yaml stays true
+    assert f"has {n_expected} unique cases" in (REPO / "config" / "config.yaml").read_text()
+
+
+def test_smoke_config_dry_run_runs_every_rule(wf):
+    res = snakemake(wf, "-n", "--configfile", "config/smoke.yaml")
+    out = res.stdout + res.stderr
+    assert res.returncode == 0, out
+    counts = job_counts(out)
+    config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    config.update(yaml.safe_load(SMOKE_TEXT))
+    assert counts["simulate"] == len(expected_cases(config)) <= 30
+    assert {"aggregate", "all", "figure_spec", *TARGETS} <= set(counts)
+    assert f"{counts['simulate']} unique cases" in SMOKE_TEXT
+
+
+def test_dry_run_shell_commands(wf):
+    res = snakemake(wf, "-n", "-p", "--configfile", "config/smoke.yaml")
+    out = res.stdout + res.stderr
+    assert res.returncode == 0, out
+    assert ("eelpipe simulate --E-Pa 10000 --D 0.01 --freq-Hz 1 --mu-Pa-s 3000 --n-links 40 "
+            "--no-fluid --set avg_cycles=1 --set min_cycles=2 --set t_max_s=3.0 "
+            "--set t_min_s=2.0 --out results/cases/E10000_D0.01_f1_mu3000_N40_dry.nc") in out
+    assert ("eelpipe figure fig10 --out-prefix results/figures/fig10_speed_vs_freq "
+            "--table results/tables/cases.csv --spec results/figures/specs/fig10.json") in out
+    assert "eelpipe figure fig03 --out-prefix results/figures/fig03_muscle_force_shape  --spec" \
+        in out
+
+
+def test_non_canonical_case_id_is_refused(wf):
+    res = snakemake(wf, "-n", "results/cases/E1e5_D0.01_f1_mu3000_N40_water.nc")
+    out = res.stdout + res.stderr
+    assert res.returncode != 0
+    assert "not canonical" in out and "E100000_D0.01_f1_mu3000_N40_water" in out
+
+
+def test_unselected_figure_target_is_explained(wf):
+    cfg = wf / "only3.yaml"
+    cfg.write_text("figures: [fig03]\n")
+    res = snakemake(wf, "-n", "--configfile", str(cfg))
+    assert res.returncode == 0, res.stdout + res.stderr
+    counts = job_counts(res.stdout + res.stderr)
+    assert "simulate" not in counts and "aggregate" not in counts and counts["fig03"] == 1
+    res = snakemake(wf, "-n", "fig10", "--configfile", str(cfg))  # --configfile takes nargs
+    out = res.stdout + res.stderr
+    assert res.returncode != 0 and "not selected" in out
+
+
+@pytest.mark.workflow
+def test_figure_specs_resolve_grids(wf):
+    """Runs only the (in-process) figure_spec rule for real: ranges, rounding, dedup, cases."""
+    cfg = wf / "grids.yaml"
+    cfg.write_text(
+        "grids:\n"
+        "  fig12:\n"
+        "    E_Pa: [1.0e+5, {log: {start: 1.0e+4, stop: 1.0e+6, num: 5}}]\n"
+        "    D: [0.3, 0.1]\n"
+        "    freq_Hz: [{linear: {start: 0.5, stop: 1.5, step: 0.5}}]\n"
+    )
+    targets = ["results/figures/specs/fig12.json", "results/figures/specs/fig18.json"]
+    res = snakemake(wf, *targets, "--cores", "1", "--configfile", str(cfg))  # targets first
+    assert res.returncode == 0, res.stdout + res.stderr
+    spec = json.loads((wf / targets[0]).read_text())
+    assert spec["E_Pa"] == [1.0e4, 31622.8, 1.0e5, 316228.0, 1.0e6]
+    assert spec["D"] == [0.1, 0.3]
+    assert spec["freq_Hz"] == [0.5, 1.0, 1.5]
+    assert spec["mu_Pa_s"] == 3000.0 and spec["n_links"] == 40
+    assert len(spec["table_cases"]) == 5 * 2 * 3 and spec["cases"] == []
+    assert "E31622.8_D0.1_f0.5_mu3000_N40_water" in spec["table_cases"]
+    spec18 = json.loads((wf / targets[1]).read_text())
+    assert spec18["cases"] == [case_id(e, 0.01, 1.0, fluid=w) for e in (1.0e4, 5.0e4, 9.0e4)
+                               for w in (True, False)]
+    assert spec18["case_files"] == [f"results/cases/{c}.nc" for c in spec18["cases"]]
+
+
+@pytest.mark.workflow
+@pytest.mark.slow
+def test_smoke_workflow_end_to_end(wf):
+    """The smoke study for real (a few minutes on 2 cores): every rule and figure, then the
+    output check, an up-to-date dry run, a deterministic re-aggregation and the HTML report."""
+    shutil.copytree(REPO / "scripts", wf / "scripts")
+    res = snakemake(wf, "--configfile", "config/smoke.yaml", timeout=3600)
+    assert res.returncode == 0, res.stdout[-5000:] + res.stderr[-5000:]
+
+    check = subprocess.run([sys.executable, "scripts/check_smoke_outputs.py"], cwd=wf,
+                           capture_output=True, text=True, check=False)
+    assert check.returncode == 0, check.stdout + check.stderr
+
+    res = snakemake(wf, "-n", "--configfile", "config/smoke.yaml")
+    assert "Nothing to be done" in res.stdout + res.stderr
+
+    table = wf / "results" / "tables" / "cases.csv"
+    before = table.read_bytes()
+    res = snakemake(wf, "results/tables/cases.csv", "--forcerun", "aggregate",
+                    "--allowed-rules", "aggregate", "--configfile", "config/smoke.yaml")
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    assert table.read_bytes() == before
+
+    res = snakemake(wf, "--report", "results/report.html", "--configfile", "config/smoke.yaml")
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    assert (wf / "results" / "report.html").stat().st_size > 10_000

@@ -1,0 +1,22 @@
+# Default workflow profile for local runs. The Snakefile is at the repository root, where
+# Snakemake looks for profiles/default/: that is a symlink to this folder, so a bare
+# `snakemake -j2` (or `snakemake`) picks these settings up; a cluster run names
+# `--workflow-profile workflow/profiles/slurm` instead.
+
+# 2 cores on the reference machine: two single-threaded simulations at a time. Each simulate job
+# has `threads: 1`, so Snakemake exports OMP_NUM_THREADS=OPENBLAS_NUM_THREADS=MKL_NUM_THREADS=1
+# (multi-threaded BLAS competing for the cores slows the solver many times over).
+cores: 2
+# Default resources of jobs that do not set their own (the figure/aggregate rules).
+default-resources:
+  mem_mb: 1000
+  runtime: 15
+# An interrupted job leaves an incomplete output; rerun it instead of stopping with an error.
+rerun-incomplete: true
+# The greedy scheduler: fast and deterministic for ~1000 independent jobs (the ILP one is slow).
+scheduler: greedy
+printshellcmds: true
+show-failed-logs: true
+# A diverged simulation exits 0 (its status is in the file), so a failing job is a real error:
+# stop at the first one.
+keep-going: false
