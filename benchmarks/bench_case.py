@@ -22,12 +22,12 @@ import time
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
-from threadpoolctl import threadpool_limits  # noqa: E402
+import numpy as np
+from threadpoolctl import threadpool_limits
 
-from eelpipe import io  # noqa: E402
-from eelpipe.integrate import simulate_case  # noqa: E402
-from eelpipe.params import ModelParams  # noqa: E402
+from eelpipe import io
+from eelpipe.integrate import simulate_case
+from eelpipe.params import ModelParams
 
 CASES = {
     "baseline": {"E_Pa": 1.0e5, "D": 0.01, "freq_Hz": 1.0},
