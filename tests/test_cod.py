@@ -50,3 +50,13 @@ def test_split_parts_are_pure_and_add_up():
     Ym = Y - Y.mean(axis=1, keepdims=True)
     err = np.linalg.norm(Ys + Yt - Ym) / np.linalg.norm(Ym)
     assert err < 0.05
+
+
+@pytest.mark.parametrize("n", [99, 100])
+def test_analytic_signal_matches_scipy(n):
+    from scipy.signal import hilbert
+
+    from eelpipe.cod import analytic_signal
+
+    Y = np.random.default_rng(1).standard_normal((3, n))
+    np.testing.assert_allclose(analytic_signal(Y), hilbert(Y, axis=-1), atol=1e-12)

@@ -8,9 +8,25 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import hilbert
-
 Array = NDArray[np.float64]
+
+
+def analytic_signal(Y: Array) -> NDArray[np.complex128]:
+    """Analytic signal Y + i H[Y] along the last axis (FFT method, as scipy.signal.hilbert).
+
+    Exact for a window spanning whole periods. (Own implementation: importing scipy.signal
+    costs about half a second per simulation job.)
+    """
+    n = Y.shape[-1]
+    X = np.fft.fft(Y, axis=-1)
+    w = np.zeros(n)
+    w[0] = 1.0
+    if n % 2 == 0:
+        w[n // 2] = 1.0
+        w[1:n // 2] = 2.0
+    else:
+        w[1:(n + 1) // 2] = 2.0
+    return np.fft.ifft(X * w, axis=-1)
 
 
 def complex_modes(Y: Array) -> tuple[NDArray[np.complex128], Array, NDArray[np.complex128]]:
@@ -22,7 +38,7 @@ def complex_modes(Y: Array) -> tuple[NDArray[np.complex128], Array, NDArray[np.c
     Y = np.asarray(Y, dtype=float)
     if Y.ndim != 2 or min(Y.shape) < 2:
         raise ValueError(f"COD needs a 2-D field (points, samples), got shape {Y.shape}")
-    Z = hilbert(Y - Y.mean(axis=1, keepdims=True), axis=1)
+    Z = analytic_signal(Y - Y.mean(axis=1, keepdims=True))
     U, S, _ = np.linalg.svd(Z, full_matrices=False)
     energy = S**2 / np.sum(S**2) if np.sum(S**2) > 0 else np.zeros_like(S)
     return U, energy, Z

@@ -46,7 +46,7 @@ def calcium_rhs(ca: Array, caf: Array, u: Array | float, p: ModelParams) -> tupl
 
 def _integrate_pieces(y0: Array, pieces: list[tuple[float, float, float, Array]],
                       p: ModelParams, t_grid: Array,
-                      rtol: float = 1e-11, atol: float = 1e-13) -> tuple[Array, Array]:
+                      rtol: float = 1e-9, atol: float = 1e-12) -> tuple[Array, Array]:
     """Integrate K independent muscles over smooth pieces (t0, t1, u, mask) in *time*.
 
     Returns (Ca, CaF) sampled at ``t_grid`` (shape (K, len(t_grid))). ``mask`` selects the muscles
