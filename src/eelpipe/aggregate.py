@@ -109,7 +109,8 @@ def read_case(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, d
         raise
     except Exception as exc:  # netCDF4/HDF5 raise OSError, ValueError, RuntimeError, ...
         raise AggregateError(f"case file {path}: cannot be read as netCDF "
-                             f"(truncated or corrupt?): {type(exc).__name__}: {exc}") from exc
+                             f"(truncated or corrupt?): {type(exc).__name__}: {exc}. Delete it "
+                             f"and rerun to re-simulate that case.") from exc
 
     cid = attrs.get("case_id")
     if not isinstance(cid, str) or not cid:

@@ -1,0 +1,67 @@
+# Snakemake workflow profile: run the eelpipe workflow through SLURM.
+#
+#   pip install -e '.[slurm]'        # snakemake + snakemake-executor-plugin-slurm
+#   export HDF5_USE_FILE_LOCKING=FALSE
+#   snakemake --workflow-profile workflow/profiles/slurm --configfile config/smoke.yaml
+#
+# Every job (including aggregate/figure jobs) is submitted with sbatch; Snakemake itself
+# stays on the machine where you start it and polls SLURM. Details: docs/cluster.md.
+#
+# No account or partition here on purpose: they are site-specific. Add yours with
+#   --default-resources slurm_account=myproj slurm_partition=compute
+# (on the command line this REPLACES the default-resources below, so repeat
+# mem_mb/runtime), or better in your own global profile (~/.config/snakemake/<name>/),
+# see docs/cluster.md. Without them the plugin uses the cluster's default partition and
+# submits without -A.
+#
+# Environment: the plugin submits with `sbatch --export=ALL`, so variables set in the
+# shell that runs snakemake reach the jobs. A profile cannot set values for them. Export
+# HDF5_USE_FILE_LOCKING=FALSE (HDF5 file locks fail on many cluster file systems).
+# BLAS/OpenMP are single-threaded without any setting: Snakemake's shell() sets
+# OMP/OPENBLAS/MKL/... _NUM_THREADS to the rule's `threads` (1 for simulate) inside the job.
+
+executor: slurm
+
+# Without an accounting database (slurmdbd) `sacct` exists but fails, and the plugin then
+# waits forever. squeue works everywhere as long as the cluster's MinJobAge (how long
+# finished jobs stay visible) is at least 3 × the init seconds below; otherwise the plugin
+# falls back to sacct by itself. With accounting, sacct also reports failure reasons;
+# override with --slurm-status-command sacct if you prefer that.
+slurm-status-command: squeue
+# First status check after this many seconds (plugin default 40 s: far too slow for
+# short jobs). Each poll in which nothing finished adds 10 s, up to 180 s.
+slurm-init-seconds-before-status-checks: 2
+
+jobs: 50                # at most this many SLURM jobs queued/running at once
+# Widest a group job may get. Without it, Snakemake sums the CPUs of all jobs in a group
+# that could run in parallel and may ask for more CPUs than any node has: such a job
+# is accepted by sbatch and then pends forever (Reason=PartitionConfig).
+cores: 2
+latency-wait: 60        # shared file systems may show outputs late
+rerun-incomplete: true
+retries: 1              # a failed/killed job is retried once; resources scale with `attempt`
+scheduler: greedy
+printshellcmds: true
+show-failed-logs: true
+
+default-resources:
+  - mem_mb=1000*attempt
+  - runtime=30*attempt  # minutes (sbatch -t)
+
+# No set-resources here, on purpose:
+# * the simulate rule sets its own mem_mb (1000 MB × attempt) and runtime (the simulator's
+#   wall limit `sim_overrides.wall_limit_s` + 5 min, × attempt), so SLURM never kills a
+#   simulation before it can record its own 'timeout' status;
+# * profiles are not merged key by key inside a key: this (workflow) profile overrides
+#   whole keys of a --profile given with it. Leaving `set-resources` out lets your own
+#   profile (or --set-resources on the command line) add account and partition:
+#     set-resources:
+#       simulate: {slurm_account: myproj, slurm_partition: compute}
+#   All SLURM jobs are simulate jobs: the other rules are localrules.
+
+# Put many small simulate jobs into one sbatch job: `sims=4` => up to 4 simulations per
+# SLURM job, run `cores` at a time inside the allocation.
+groups:
+  - simulate=sims
+group-components:
+  - sims=4
