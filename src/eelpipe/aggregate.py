@@ -51,9 +51,10 @@ PARAM_COLUMNS = {
     "fluid": ("param_fluid", "fluid"),
 }
 
-#: run information copied from the global attributes (after the metrics)
-INFO_COLUMNS = ("status", "message", "nfev", "njev", "nlu", "n_steps", "t_end_s", "wall_time_s",
-                "model_version")
+#: run information copied from the global attributes (after the metrics). The case file's
+#: ``wall_time_s`` is left out on purpose: it differs between reruns, and the tables must be
+#: byte-identical for the same config (per-case timings are in benchmarks/simulate/*.tsv).
+INFO_COLUMNS = ("status", "message", "nfev", "njev", "nlu", "n_steps", "t_end_s", "model_version")
 
 FLOAT_FORMAT = "%.10g"
 
@@ -196,7 +197,7 @@ def collect(paths: Iterable[str | os.PathLike[str]]):
             df[name] = df[name].astype("float64")
     for name in ("nfev", "njev", "nlu", "n_steps"):
         df[name] = pd.to_numeric(df[name], errors="coerce").astype("Int64")
-    for name in ("t_end_s", "wall_time_s"):
+    for name in ("t_end_s",):
         df[name] = pd.to_numeric(df[name], errors="coerce").astype("float64")
     df = df.sort_values("case_id", kind="stable").reset_index(drop=True)
     df.attrs["variable_meta"] = meta

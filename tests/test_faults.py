@@ -1,0 +1,160 @@
+"""Faults a sweep must survive: interruption, a corrupt case file, a diverging case,
+determinism of the outputs, concurrent writers. Each runs Snakemake through its CLI on a tiny
+study (4 cases of one figure, 1.5 s runs) in a scratch copy of the workflow."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from eelpipe import io
+from eelpipe.params import case_id
+
+REPO = Path(__file__).resolve().parents[1]
+
+TINY = """
+figures: [fig10]
+sim_overrides: {t_min_s: 1.0, t_max_s: 1.5, min_cycles: 1, avg_cycles: 1}
+grids:
+  fig10:
+    E_Pa: [2.0e+3, 1.0e+5]
+    D: [0.01, 0.18]
+    freq_Hz: [2.0]
+"""
+#: 0.18 MPa-scale muscle stress on a 2 kPa body buckles (model §1.3 bound), whatever sigma_ref
+BUCKLING = case_id(2.0e3, 0.18, 2.0)
+HEALTHY = case_id(1.0e5, 0.01, 2.0)
+
+pytestmark = [pytest.mark.workflow, pytest.mark.slow]
+
+
+def _copy_workflow(dst: Path) -> Path:
+    dst.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(REPO / "Snakefile", dst / "Snakefile")
+    shutil.copytree(REPO / "workflow", dst / "workflow",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO / "config", dst / "config")
+    (dst / "config" / "tiny.yaml").write_text(TINY)
+    return dst
+
+
+def _snakemake_cmd(*args: str) -> list[str]:
+    return [sys.executable, "-m", "snakemake", "--workflow-profile", "workflow/profiles/default",
+            "--configfile", "config/tiny.yaml", *args]
+
+
+def _run(cwd: Path, *args: str, timeout: float = 900) -> subprocess.CompletedProcess:
+    return subprocess.run(_snakemake_cmd(*args), cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout, check=False)
+
+
+@pytest.fixture(scope="module")
+def clean_run(tmp_path_factory):
+    """One uninterrupted run of the tiny study: the reference for the other tests."""
+    wf = _copy_workflow(tmp_path_factory.mktemp("clean"))
+    res = _run(wf)
+    assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-4000:]
+    return wf
+
+
+def test_diverging_case_is_a_row_not_a_crash(clean_run):
+    table = pd.read_csv(clean_run / "results/tables/cases.csv")
+    rows = table.set_index("case_id")
+    assert rows.loc[BUCKLING, "status"] == "buckled"
+    assert np.isnan(rows.loc[BUCKLING, "speed_BL_per_s"])
+    assert rows.loc[HEALTHY, "status"] in ("ok", "not_steady")
+    assert np.isfinite(rows.loc[HEALTHY, "speed_BL_per_s"])
+    fig = pd.read_csv(clean_run / "results/figures/fig10_speed_vs_freq.csv")
+    skipped = fig[fig["case_id"] == BUCKLING]["status"].iloc[0]
+    assert skipped.startswith("skipped")
+    assert (clean_run / "results/figures/fig10_speed_vs_freq.png").exists()
+
+
+def test_two_clean_runs_are_byte_identical(clean_run, tmp_path):
+    wf = _copy_workflow(tmp_path / "again")
+    res = _run(wf)
+    assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-4000:]
+    for rel in ("results/tables/cases.csv", "results/figures/fig10_speed_vs_freq.csv",
+                "results/tables/optimal_stiffness.csv"):
+        assert (wf / rel).read_bytes() == (clean_run / rel).read_bytes(), rel
+
+
+def test_sigkill_during_simulations_then_rerun(clean_run, tmp_path):
+    wf = _copy_workflow(tmp_path / "killed")
+    proc = subprocess.Popen(_snakemake_cmd(), cwd=wf, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    cases = wf / "results" / "cases"
+    deadline = time.monotonic() + 300
+    # wait until simulation jobs are running (their logs exist), then kill everything at once
+    while time.monotonic() < deadline and not list((wf / "logs").rglob("*.log")):
+        time.sleep(0.2)
+    time.sleep(1.0)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    # nothing half-written is ever visible under the final name
+    for nc in cases.glob("*.nc") if cases.exists() else []:
+        io.read_case(nc)
+    res = _run(wf)
+    assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-4000:]
+    for rel in ("results/tables/cases.csv", "results/figures/fig10_speed_vs_freq.csv"):
+        assert (wf / rel).read_bytes() == (clean_run / rel).read_bytes(), rel
+
+
+def test_truncated_case_file_is_detected_and_named(clean_run, tmp_path):
+    wf = tmp_path / "corrupt"
+    shutil.copytree(clean_run, wf, symlinks=True)
+    victim = wf / "results" / "cases" / f"{HEALTHY}.nc"
+    data = victim.read_bytes()
+    victim.write_bytes(data[: len(data) // 3])
+    res = _run(wf)
+    out = res.stdout + res.stderr
+    assert res.returncode != 0                     # never aggregated as if valid
+    assert victim.name in out
+    # the message says what to do; doing it re-simulates only that case
+    victim.unlink()
+    res = _run(wf)
+    assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-4000:]
+    assert (wf / "results/tables/cases.csv").read_bytes() == \
+        (clean_run / "results/tables/cases.csv").read_bytes()
+
+
+def test_concurrent_writers_never_leave_a_mixed_file(tmp_path):
+    out = tmp_path / "same.nc"
+    cmd = [sys.executable, "-m", "eelpipe.cli", "simulate", "--E-Pa", "1.0e5", "--D", "0.01",
+           "--freq-Hz", "2", "--t-end-s", "0.6", "--set", "avg_cycles=1", "--quiet",
+           "--out", str(out)]
+    procs = [subprocess.Popen(cmd, stderr=subprocess.PIPE) for _ in range(2)]
+    for p in procs:
+        assert p.wait(timeout=300) == 0
+    ds = io.read_case(out)
+    assert ds.attrs["status"] == "ok"
+    assert np.isfinite(float(ds.speed_BL_per_s))
+    assert not list(tmp_path.glob("*.tmp.nc"))
+
+
+def test_failed_write_keeps_the_previous_file(tmp_path, monkeypatch):
+    import xarray as xr
+
+    path = tmp_path / "c.nc"
+    ds = xr.Dataset({"a": ("x", np.arange(3.0))})
+    io.write_case(ds, path)
+    before = path.read_bytes()
+
+    def boom(self, *a, **k):
+        Path(a[0]).write_bytes(b"partial")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", boom)
+    with pytest.raises(OSError, match="disk full"):
+        io.write_case(ds, path)
+    assert path.read_bytes() == before
+    assert not list(tmp_path.glob("*.tmp.nc"))
