@@ -49,6 +49,9 @@ class _ConstantCaF:
     def caf(self, t):
         return self.v, 0.0 * self.v
 
+    def caf_value(self, t):
+        return self.v
+
 
 def test_static_bending_matches_closed_form():
     p = ModelParams(fluid=False, muscle_model="caf_only", D=0.01, sigma_ref_Pa=1e6)

@@ -244,7 +244,7 @@ class Chain:
         psid = om[1:] - om[:-1]
         # muscles (§3): forces at the active joints (a contiguous tail segment)
         j0 = self._j0
-        caf, _ = self.calcium.caf(t)
+        caf = self.calcium.caf_value(t)
         n = self.n_act
         cA = self._cA2
         if self.hill:

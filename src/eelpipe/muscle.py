@@ -162,11 +162,8 @@ class CalciumTable:
         self._dval_scale = f * n_per_cycle                             # d(local)/dt
 
     # -------------------------------------------------------------------------------------------
-    def caf(self, t_s: float | Array) -> tuple[Array, Array]:
-        """CaF and dCaF/dt (1/s) of every muscle at time ``t_s`` (C^1 Hermite interpolation).
-
-        Scalar ``t_s`` -> arrays (n_muscles,); array (nt,) -> arrays (nt, n_muscles).
-        """
+    def _coefficients(self, t_s: float | Array) -> tuple[Array, Array]:
+        """Hermite coefficients (4, ..., n_muscles) and local coordinate of each muscle."""
         x = (self.f * np.asarray(t_s)[..., None] + self.offset) * self.n_per_cycle
         n_tab, npc = self.n_tab, self.n_per_cycle
         past = x >= n_tab
@@ -179,10 +176,22 @@ class CalciumTable:
         if rest.any():
             idx[rest] = self._rest
         idx += self._row0
-        c0, c1, c2, c3 = self._coef[:, idx]
+        return self._coef[:, idx], tt
+
+    def caf(self, t_s: float | Array) -> tuple[Array, Array]:
+        """CaF and dCaF/dt (1/s) of every muscle at time ``t_s`` (C^1 Hermite interpolation).
+
+        Scalar ``t_s`` -> arrays (n_muscles,); array (nt,) -> arrays (nt, n_muscles).
+        """
+        (c0, c1, c2, c3), tt = self._coefficients(t_s)
         val = ((c3 * tt + c2) * tt + c1) * tt + c0
         dval = ((3.0 * c3 * tt + 2.0 * c2) * tt + c1) * self._dval_scale
         return val, dval
+
+    def caf_value(self, t_s: float | Array) -> Array:
+        """CaF only (the right-hand side's hot path)."""
+        (c0, c1, c2, c3), tt = self._coefficients(t_s)
+        return ((c3 * tt + c2) * tt + c1) * tt + c0
 
     def periodic_caf(self) -> tuple[Array, Array]:
         """(phase grid, CaF on the periodic orbit of a muscle whose pulse starts at phase 0)."""
