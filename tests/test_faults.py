@@ -23,14 +23,14 @@ REPO = Path(__file__).resolve().parents[1]
 
 TINY = """
 figures: [fig10]
-sim_overrides: {t_min_s: 1.0, t_max_s: 1.5, min_cycles: 1, avg_cycles: 1}
+sim_overrides: {t_min_s: 1.0, t_max_s: 1.5, min_cycles: 1, avg_cycles: 1, buckling_rule: keff}
 grids:
   fig10:
     E_Pa: [2.0e+3, 1.0e+5]
     D: [0.01, 0.18]
     freq_Hz: [2.0]
 """
-#: 0.18 MPa-scale muscle stress on a 2 kPa body buckles (model §1.3 bound), whatever sigma_ref
+#: with the conservative K_eff rule, D = 0.18 on a 2 kPa body buckles at once (model §1.3 bound)
 BUCKLING = case_id(2.0e3, 0.18, 2.0)
 HEALTHY = case_id(1.0e5, 0.01, 2.0)
 

@@ -130,11 +130,18 @@ def simulate_case(p: ModelParams, progress: Callable[[float, float, int], None] 
                     np.max(np.abs(ycur[2:chain.nq])) > ANGLE_LIMIT_RAD or \
                     np.hypot(*ycur[chain.nq:chain.nq + 2]) > SPEED_LIMIT_M_S:
                 raise ChainBlowUp(f"state left the physical range at t = {t_new:.6g} s")
-            if p.D > 0.0:
+            if p.buckling_rule == "keff" and p.D > 0.0:
                 keff = chain.k_eff_min(ycur[:chain.nq], t_new, ycur[chain.i_lc:chain.i_en])
                 if keff <= 0.0:
                     raise Buckled(f"muscle-induced buckling: min K_eff = {keff:.3g} N m^2 <= 0 "
                                   f"at t = {t_new:.6g} s (model §1.3)")
+            elif p.buckling_rule == "fold":
+                psi = np.abs(np.diff(ycur[2:chain.nq]))
+                j = int(np.argmax(psi))
+                if psi[j] > p.psi_fold_rad:
+                    raise Buckled(f"the chain folded: |psi| = {psi[j]:.3g} rad > psi_fold_rad at "
+                                  f"joint {j + 1} (s = {chain.body.s_joint[j]:.4g} m), "
+                                  f"t = {t_new:.6g} s")
             dense = None
             last_n = int(np.floor(t_new / dt + 1e-9))
             if last_n >= next_n:

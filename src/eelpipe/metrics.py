@@ -109,6 +109,7 @@ METRIC_UNITS: dict[str, tuple[str, str]] = {
     "energy_balance_rel_error": ("1", ("(work - fluid - damping - change of mechanical "
                                        "energy) / work over the analysis window")),
     "k_eff_min_N_m2": ("N m2", "minimum over joints and window of K_eff = 2kw^2 - h^2/4 (fL+fR)"),
+    "max_joint_angle_rad": ("rad", "largest |psi_j| over joints and the analysis window"),
     "tail_amplitude_m": ("m", "lateral half-amplitude of the tail tip"),
     "head_amplitude_m": ("m", "lateral half-amplitude of the head tip"),
 }
@@ -168,6 +169,9 @@ def case_metrics(ds: Any) -> dict[str, float]:
         "damping_per_cycle_J": damp / n_cyc,
         "energy_balance_rel_error": bal,
         "k_eff_min_N_m2": keff,
+        # |psi| = |curvature| h, and h = s of the first joint
+        "max_joint_angle_rad": float(np.abs(ds["curvature"].values).max()
+                                     * float(ds["s_joint"].values[0])),
         "tail_amplitude_m": float(amp[-1]),
         "head_amplitude_m": float(amp[0]),
     }

@@ -59,10 +59,14 @@ class ModelParams:
     # --- muscle ---------------------------------------------------------------------------------
     muscle_model: str = _p("hill", "", "muscle force: 'hill' (CE-SE, chi = P/P0) or 'caf_only' "
                            "(chi = CaF) (model §3.3, §7 A9)", choices=("hill", "caf_only"))
-    sigma_ref_Pa: float = _p(1.0e6, "Pa", "stress for D = 1 (model §3.4): 1 MPa = option B "
-                             "(D in MPa); option A would be P0 = 60.86 kPa", minimum=0.0)
-    lambda_act_L: float = _p(1.0, "L", "activation wavelength in body lengths (model §3.1)",
-                             minimum=0.0, exclusive_min=True)
+    sigma_ref_Pa: float = _p(1.15e6, "Pa", "stress for D = 1 (model §3.4). Calibrated on the "
+                             "baseline (docs/model-choices.md): 1.15 MPa, option B-like (D in "
+                             "MPa), the largest grid value that does not buckle the tail at "
+                             "E = 0.1 MPa, D = 0.01; option A would be P0 = 60.86 kPa",
+                             minimum=0.0)
+    lambda_act_L: float = _p(1.45, "L", "activation wavelength in body lengths (model §3.1). "
+                             "Calibrated on the baseline (docs/model-choices.md): 1.45 L, the "
+                             "upper end of the searched range", minimum=0.0, exclusive_min=True)
     duty: float = _p(0.36, "1", "stimulus duty cycle delta (model §3.1)", minimum=0.0,
                      maximum=1.0, exclusive_min=True)
     s_active_L: float = _p(0.1, "L", "muscles act on joints with s_j >= this (head passive)",
@@ -118,6 +122,12 @@ class ModelParams:
                            "(relative) between consecutive cycles", minimum=0.0,
                            exclusive_min=True)
     avg_cycles: int = _p(5, "1", "cycles averaged for the metrics", minimum=1)
+    buckling_rule: str = _p("fold", "", "when a run stops as 'buckled': 'fold' = some joint angle "
+                            "|psi_j| exceeds psi_fold_rad (the chain has folded; K_eff <= 0 alone "
+                            "is recorded, not fatal), 'keff' = the first time min K_eff <= 0 "
+                            "(model §1.3 caution, conservative)", choices=("fold", "keff"))
+    psi_fold_rad: float = _p(1.5707963267948966, "rad", "joint angle treated as a folded chain "
+                             "(buckling_rule = fold)", minimum=0.0, exclusive_min=True)
     wall_limit_s: float = _p(600.0, "s", "give up (status 'timeout') after this wall time",
                              minimum=0.0, exclusive_min=True)
 

@@ -233,11 +233,11 @@ properties:
         description: "muscle force: 'hill' (CE-SE, chi = P/P0) or 'caf_only' (chi = CaF) (model §3.3, §7 A9); default 'hill'"
         enum: ["hill", "caf_only"]
       sigma_ref_Pa:
-        description: "stress for D = 1 (model §3.4): 1 MPa = option B (D in MPa); option A would be P0 = 60.86 kPa [Pa]; default 1000000.0"
+        description: "stress for D = 1 (model §3.4). Calibrated on the baseline (docs/model-choices.md): 1.15 MPa, option B-like (D in MPa), the largest grid value that does not buckle the tail at E = 0.1 MPa, D = 0.01; option A would be P0 = 60.86 kPa [Pa]; default 1150000.0"
         type: number
         minimum: 0.0
       lambda_act_L:
-        description: "activation wavelength in body lengths (model §3.1) [L]; default 1.0"
+        description: "activation wavelength in body lengths (model §3.1). Calibrated on the baseline (docs/model-choices.md): 1.45 L, the upper end of the searched range [L]; default 1.45"
         type: number
         exclusiveMinimum: 0.0
       duty:
@@ -376,6 +376,13 @@ properties:
         description: "cycles averaged for the metrics; default 5"
         type: integer
         minimum: 1
+      buckling_rule:
+        description: "when a run stops as 'buckled': 'fold' = some joint angle |psi_j| exceeds psi_fold_rad (the chain has folded; K_eff <= 0 alone is recorded, not fatal), 'keff' = the first time min K_eff <= 0 (model §1.3 caution, conservative); default 'fold'"
+        enum: ["fold", "keff"]
+      psi_fold_rad:
+        description: "joint angle treated as a folded chain (buckling_rule = fold) [rad]; default 1.5707963267948966"
+        type: number
+        exclusiveMinimum: 0.0
       wall_limit_s:
         description: "give up (status 'timeout') after this wall time [s]; default 600.0"
         type: number

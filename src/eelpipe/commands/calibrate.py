@@ -1,0 +1,100 @@
+"""``eelpipe calibrate``: calibrate the open model choices on the study's baseline (B1-B5).
+
+Runs the declared search of :mod:`eelpipe.calibrate` (caf_only screen, Hill finalists, steady
+confirmation), scores every candidate with the stated loss and writes ``candidates.csv``,
+``chosen.yaml``, ``sensitivity.csv``, ``buckling.csv`` and ``runs.csv`` (the per-simulation cache)
+to ``--out-dir``, plus ``reference_check.csv`` / ``reference_check.png`` (the chosen values against
+B1-B5). Reruns reuse ``runs.csv``. ``--quick`` runs a tiny 2-candidate version (for tests).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("calibrate", help="calibrate the open model choices on the baseline",
+                       description=__doc__)
+    p.add_argument("--out-dir", default="results/calibration",
+                   help="folder for candidates.csv, chosen.yaml, ... (default results/calibration)")
+    p.add_argument("--tables-dir", default=None,
+                   help="folder for reference_check.csv (default results/tables, or OUT_DIR "
+                        "with --quick)")
+    p.add_argument("--figures-dir", default=None,
+                   help="folder for reference_check.png (default results/figures, or OUT_DIR "
+                        "with --quick)")
+    p.add_argument("--quick", action="store_true",
+                   help="tiny search (2 candidates, 2 s runs, no Hill / sensitivity / buckling)")
+    p.add_argument("--skip-extras", action="store_true",
+                   help="only the search (no sensitivity, reference check, buckling)")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from threadpoolctl import threadpool_limits
+
+    from .. import calibrate as cal
+
+    out = Path(args.out_dir)
+    tables = Path(args.tables_dir) if args.tables_dir else (out if args.quick
+                                                             else Path("results/tables"))
+    figs = Path(args.figures_dir) if args.figures_dir else (out if args.quick
+                                                           else Path("results/figures"))
+    t0 = time.perf_counter()
+
+    def log(msg: str) -> None:
+        if not args.quiet:
+            print(f"  {msg}  (wall {time.perf_counter() - t0:.0f} s)", file=sys.stderr,
+                  flush=True)
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        res = cal.search(out, quick=args.quick, log=log)
+        cands, chosen, runner = res["candidates"], res["chosen"], res["runner"]
+        cal.write_candidates(cands, out / "candidates.csv")
+        choice = {f: chosen[f] for f in cal.CHOICE_FIELDS}
+        extra: dict[str, Any] = {"n_candidates": len(cands), "quick": bool(args.quick)}
+        lm = res.get("loss_minimiser")
+        if lm is not None and lm is not chosen:
+            extra["loss_minimiser"] = {**{f: lm[f] for f in cal.CHOICE_FIELDS},
+                                       "wave_def": lm["wave_def"], "U": float(lm["U_used"]),
+                                       "eta": float(lm["eta"]), "zeta": float(lm["zeta"]),
+                                       "loss": float(lm["loss"]),
+                                       "why_not_chosen": "muscle law fixed by the study text "
+                                       "(calibrate.CHOSEN_MUSCLE_MODEL)"}
+        if not args.quick and not args.skip_extras:
+            sens = cal.sensitivity(runner, chosen)
+            cal.write_rows(sens, cal.SENS_COLUMNS, out / "sensitivity.csv")
+            b3 = cal.b3_pair(runner, choice)
+            rows = cal.reference_rows(chosen, b3, chosen["wave_def"], cal_tolerances())
+            cal.write_rows(rows, cal.REF_COLUMNS, tables / "reference_check.csv")
+            cal.reference_figure(rows, figs / "reference_check.png")
+            buck = cal.buckling_rows(choice, log=log)
+            cal.write_rows(buck, cal.BUCKLING_COLUMNS, out / "buckling.csv")
+            extra["b3_U40_U100_BL_per_s"] = [float(b3[0]), float(b3[1])]
+            extra["buckled_corners"] = [[r["E_Pa"], r["D"], r["freq_Hz"]] for r in buck
+                                        if r["status"] == "buckled"]
+        elif args.quick:
+            rows = cal.reference_rows(chosen, None, chosen["wave_def"], cal_tolerances())
+            cal.write_rows(rows, cal.REF_COLUMNS, tables / "reference_check.csv")
+        extra["new_simulations"] = runner.n_new
+        extra["wall_time_s"] = round(time.perf_counter() - t0, 1)
+        cal.write_chosen(chosen, out / "chosen.yaml", extra)
+    print(f"eelpipe calibrate: {len(cands)} candidates ({runner.n_new} new simulations), chosen "
+          f"{cal._fmt_choice(chosen)} V={chosen['wave_def']} loss={chosen['loss']:.3g}; "
+          f"wrote {out}/candidates.csv, chosen.yaml", file=sys.stderr)
+    return 0
+
+
+def cal_tolerances() -> dict[str, float]:
+    """Pass/fail in reference_check.csv: the issue's aims against the study's values."""
+    from .. import calibrate as cal
+
+    return dict(cal.AIM_TOLERANCES)

@@ -1,0 +1,139 @@
+"""Reference check: the package defaults reproduce what the model achieves at the study's baseline.
+
+Baseline = E = 0.1 MPa, mu_b = 3 kPa s, f = 1 Hz, D = 0.01, N = 40 (the study's B1-B5; see
+docs/model-choices.md). Only the baseline case is run here; no figure or sweep case.
+
+* B1 (U = 0.60 BL/s), B4 (V = 1.05 BL/s, eta = 78.6 %) and B5 (zeta = 0.672) are checked on one
+  full run with the real steady-state stop, against the values the calibrated model really
+  achieves (``ACHIEVED``) within the tolerances of ``CI_TOLERANCES``. Where the model misses the
+  study's value by more than the issue's aim (U within 5 %, eta within 1 point, zeta within
+  0.05), the miss itself is pinned here (``STUDY_MISS``) so that a change that silently makes
+  the fit worse *or* claims a better fit than the model has is noticed. Which targets are missed:
+  see ``MISSED`` and docs/model-choices.md.
+* B3 (N = 100 vs N = 40 within 0.1 %) compares the two resolutions at the same fixed end time
+  ``B3_T_END_S`` (a full steady run at N = 100 costs several minutes), i.e. it checks the
+  resolution independence of the transient speed, not of the asymptotic one.
+
+Result of the calibration (docs/model-choices.md): no candidate reaches B1, B4 (eta, V), B5 or
+B3; the defaults achieve U = 0.305 BL/s (-49 %), V_disp = 0.879 BL/s (-16 %), eta = 67.3 %
+(-11 points), zeta = 0.427 (-0.25), N = 100 vs 40: -1.9 % at 4 s. The missing physics is most
+likely the reactive (added-mass) thrust that Taylor's resistive law leaves out.
+
+Runtime: about 1-2 min on one core (marked slow; still run in CI).
+"""
+
+import math
+
+import pytest
+
+from eelpipe import calibrate as cal
+from eelpipe.integrate import simulate_case
+from eelpipe.io import build_dataset
+from eelpipe.params import ModelParams
+
+# ---- the ONE place where the CI tolerances are stated ----------------------------------------
+#: study targets (B1-B5)
+STUDY = {"U": 0.60, "V": 1.05, "eta": 0.786, "zeta": 0.672}
+#: what the calibrated defaults achieve at the baseline (steady run, results/calibration/chosen.yaml)
+ACHIEVED = {"U": 0.30458, "V_disp": 0.878595, "V_curv": 1.43866, "zeta": 0.426612}
+#: tolerances on the model's own values (numerical reproducibility across machines/libraries;
+#: the steady stop has steady_tol = 2e-3, so U is only defined to a few 1e-3)
+CI_TOLERANCES = {
+    "U_rel": 0.02,       # U within 2 % of ACHIEVED["U"]
+    "V_rel": 0.02,       # V_disp, V_curv within 2 %
+    "eta_abs": 0.005,    # eta within half a percentage point
+    "zeta_abs": 0.02,    # zeta within 0.02
+}
+#: the issue's aims against the study values
+AIM = {"U_rel": 0.05, "eta_abs": 0.01, "zeta_abs": 0.05}
+#: targets the calibrated model does NOT reach (the honest part; see docs/model-choices.md)
+MISSED = ("B1", "B3", "B4", "B5")
+#: B3: the study's |U(N=100)/U(N=40) - 1| < 0.1 %; the model gives -1.9 % (both runs ending at
+#: B3_T_END_S = 4 s; U40 = 0.2307, U100 = 0.2262 BL/s), so CI checks the achieved 3 % bound
+B3_STUDY_REL = 1.0e-3
+B3_REL = 0.03
+B3_T_END_S = cal.B3_T_END_S
+
+
+@pytest.fixture(scope="module")
+def baseline():
+    p = ModelParams()   # package defaults: the baseline case itself
+    assert (p.E_Pa, p.D, p.freq_Hz, p.mu_b_Pa_s, p.n_links) == (1.0e5, 0.01, 1.0, 3.0e3, 40)
+    res = simulate_case(p)
+    ds = build_dataset(res)
+    m = {k: float(ds[v].values) for k, v in (("U", "speed_BL_per_s"),
+                                             ("V_disp", "wave_speed_disp_BL_per_s"),
+                                             ("V_curv", "wave_speed_curv_BL_per_s"),
+                                             ("eta", "efficiency"), ("zeta", "traveling_index"))}
+    return res, m
+
+
+def test_tolerances_match_the_calibration_module():
+    """calibrate.py's reference_check.csv uses the same tolerances as this file."""
+    assert cal.CI_TOLERANCES == CI_TOLERANCES
+
+
+@pytest.mark.slow
+def test_baseline_reaches_steady_state(baseline):
+    res, m = baseline
+    assert res.status == "ok", res.message
+    assert all(math.isfinite(v) for v in m.values())
+
+
+@pytest.mark.slow
+def test_B1_speed(baseline):
+    _, m = baseline
+    assert m["U"] == pytest.approx(ACHIEVED["U"], rel=CI_TOLERANCES["U_rel"])
+    ok = abs(m["U"] / STUDY["U"] - 1) <= AIM["U_rel"]
+    assert ok == ("B1" not in MISSED)
+
+
+@pytest.mark.slow
+def test_B4_wave_speed_and_efficiency(baseline):
+    _, m = baseline
+    assert m["V_disp"] == pytest.approx(ACHIEVED["V_disp"], rel=CI_TOLERANCES["V_rel"])
+    assert m["V_curv"] == pytest.approx(ACHIEVED["V_curv"], rel=CI_TOLERANCES["V_rel"])
+    eta = 0.5 * (1 + ACHIEVED["U"] / ACHIEVED["V_disp"])     # the package's eta uses V_disp
+    assert m["eta"] == pytest.approx(eta, abs=CI_TOLERANCES["eta_abs"])
+    ok = abs(m["eta"] - STUDY["eta"]) <= AIM["eta_abs"]
+    assert ok == ("B4" not in MISSED)
+
+
+@pytest.mark.slow
+def test_B5_travelling_index(baseline):
+    _, m = baseline
+    assert m["zeta"] == pytest.approx(ACHIEVED["zeta"], abs=CI_TOLERANCES["zeta_abs"])
+    ok = abs(m["zeta"] - STUDY["zeta"]) <= AIM["zeta_abs"]
+    assert ok == ("B5" not in MISSED)
+
+
+@pytest.mark.slow
+def test_B3_resolution_40_vs_100_links():
+    U = {}
+    for n in (40, 100):
+        p = ModelParams(n_links=n, avg_cycles=2)
+        res = simulate_case(p, t_end_s=B3_T_END_S)
+        assert res.status == "ok", res.message
+        U[n] = float(build_dataset(res)["speed_BL_per_s"].values)
+    rel = abs(U[100] / U[40] - 1)
+    assert rel < B3_REL
+    assert (rel < B3_STUDY_REL) == ("B3" not in MISSED)
+
+
+def test_calibrate_quick_writes_outputs(tmp_path):
+    """`eelpipe calibrate --quick`: the tiny search writes candidates.csv and chosen.yaml."""
+    import csv
+
+    import yaml
+
+    from eelpipe.cli import main
+
+    assert main(["calibrate", "--quick", "--quiet", "--out-dir", str(tmp_path)]) == 0
+    with open(tmp_path / "candidates.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 4                      # 2 simulations x 2 wave definitions
+    assert {"U", "V_disp", "V_curv", "eta", "zeta", "loss"} <= set(rows[0])
+    with open(tmp_path / "chosen.yaml") as fh:
+        chosen = yaml.safe_load(fh)
+    assert set(cal.CHOICE_FIELDS) <= set(chosen["chosen"])
+    assert (tmp_path / "reference_check.csv").exists()
