@@ -37,6 +37,10 @@ case_defaults:
 
 # Model parameters given to every simulation as `--set NAME=VALUE` (ModelParams names); empty =
 # the model defaults. Changing anything here reruns every simulation.
+# Calibrated model choices (eelpipe calibrate -> results/calibration/chosen.yaml;
+# docs/model-choices.md) are the package defaults: geometry=swapped, muscle_model=hill,
+# duty=0.36, sigma_ref_Pa=1.15e+6, lambda_act_L=1.45, mu_b_Pa_s=3000.0, buckling_rule=fold
+# (wave speed V = displacement wave). Override any of them here, e.g. {muscle_model: caf_only}.
 sim_overrides: {}
 
 grids:

@@ -339,6 +339,16 @@ def test_smoke_workflow_end_to_end(wf):
     res = snakemake(wf, "-n", "--configfile", "config/smoke.yaml")
     assert "Nothing to be done" in res.stdout + res.stderr
 
+    # regression check against the committed goldens (eelpipe check; tolerances in check.py)
+    golden = REPO / "tests" / "golden"
+    pairs = [("results/tables/cases.csv", golden / "smoke_cases.csv")] + [
+        (f"results/figures/{g.name}", g) for g in sorted(golden.glob("fig*.csv"))]
+    for result, gold in pairs:
+        out = subprocess.run([sys.executable, "-m", "eelpipe.cli", "check", str(wf / result),
+                              "--against", str(gold)], capture_output=True, text=True,
+                             check=False)
+        assert out.returncode == 0, f"{result} moved against {gold.name}:\n{out.stdout}{out.stderr}"
+
     table = wf / "results" / "tables" / "cases.csv"
     before = table.read_bytes()
     res = snakemake(wf, "results/tables/cases.csv", "--forcerun", "aggregate",

@@ -30,6 +30,7 @@ TOLERANCES: dict[str, tuple[float, float, str]] = {
     "wave_speed_disp_BL_per_s": (1e-2, 1e-6, "phase fit over the analysis window"),
     "wave_speed_curv_BL_per_s": (1e-2, 1e-6, "phase fit over the analysis window"),
     "efficiency": (0.0, 5e-3, "0.5 (1 + U/V): inherits the speed tolerances"),
+    "efficiency_pct": (0.0, 0.5, "figure data: efficiency in %, same band as efficiency"),
     "traveling_index": (0.0, 1e-2, "COD of the window; O(1) quantity"),
     "cod_energy_fraction": (0.0, 1e-2, "COD of the window; O(1) quantity"),
     "lateral_com_freq_Hz": (1e-2, 1e-6, "FFT peak of a few cycles"),
