@@ -234,18 +234,35 @@ def hill(Lm_mm: Array, lc_mm: Array, caf: Array, p: ModelParams, derivatives: bo
          ) -> dict[str, Array]:
     """SE stress P (mN/mm^2) and CE velocity v_c (mm/s) of muscles (§3.3), with derivatives.
 
-    Series condition regularised by a CE damper B: B v_c + F alpha(v_c) = P, F = P0 lambda CaF.
-    alpha(v) = 1 + alpha_p v (v >= 0, capped at alpha_max), 1 + alpha_m v (v < 0). The slope
-    switch at v = 0 is blended with tanh((P - F)/``fv_smooth_mN_mm2``) (0 = exact), so that
-    v_c = (P - F)/(B + a(P - F) F) with a blended between alpha_m and alpha_p.
+    P = mu_SE (L_m - l_c - l_s0)_+ (see :func:`smooth_pos`); v_c from :func:`ce_velocity`.
     Returns P, vc and, if ``derivatives``, dP_dLm, dP_dlc, dvc_dP, dvc_dlc.
     """
-    x_se = Lm_mm - lc_mm - p.ls0_mm
-    pos, dpos = smooth_pos(x_se, p.se_smooth_mm)
+    pos, dpos = smooth_pos(Lm_mm - lc_mm - p.ls0_mm, p.se_smooth_mm)
     P = p.mu_SE_mN_mm3 * pos
+    ce = _ce(P, lc_mm, caf, p, derivatives)
+    out = {"P": P, "vc": ce["vc"]}
+    if derivatives:
+        dP_dLm = p.mu_SE_mN_mm3 * dpos
+        out.update({"dP_dLm": dP_dLm, "dP_dlc": -dP_dLm, "dvc_dP": ce["dv_dP"],
+                    "dvc_dlc": ce["dv_dP"] * (-dP_dLm) + ce["dv_dF"] * ce["dF_dlc"]})
+    return out
+
+
+def ce_velocity(P: Array, lc_mm: Array, caf: Array, p: ModelParams) -> Array:
+    """CE lengthening velocity v_c (mm/s) for SE stress P (mN/mm^2), §3.3.
+
+    Series condition regularised by a CE damper B: B v_c + F alpha(v_c) = P, F = P0 lambda CaF;
+    alpha(v) = 1 + alpha_p v (v >= 0, capped at alpha_max), 1 + alpha_m v (v < 0). The slope
+    switch at v = 0 is blended with tanh((P - F)/``fv_smooth_mN_mm2``) (0 = exact), so that
+    v_c = (P - F)/(B + a(P - F) F) with a between alpha_m and alpha_p.
+    """
+    return _ce(P, lc_mm, caf, p, False)["vc"]
+
+
+def _ce(P: Array, lc_mm: Array, caf: Array, p: ModelParams, derivatives: bool,
+        ) -> dict[str, Array]:
     lam_raw = 1.0 + p.lambda2_per_mm2 * (lc_mm - p.lc0_mm) ** 2
-    lam = np.maximum(0.0, lam_raw)
-    F = p.P0_mN_mm2 * lam * caf
+    F = p.P0_mN_mm2 * np.maximum(0.0, lam_raw) * caf
     B = p.B_ce_mN_s_mm3
     x = P - F
     w = p.fv_smooth_mN_mm2
@@ -261,38 +278,16 @@ def hill(Lm_mm: Array, lc_mm: Array, caf: Array, p: ModelParams, derivatives: bo
     den = B + a * F
     vc = x / den
     cap = (x > 0.0) & (1.0 + p.alpha_p_s_mm * vc > p.alpha_max)
-    vc_cap = (P - p.alpha_max * F) / B
-    vc = np.where(cap, vc_cap, vc)
-    out = {"P": P, "vc": vc}
+    out = {"vc": np.where(cap, (P - p.alpha_max * F) / B, vc)}
     if derivatives:
         # v = x / (B + a(x) F):  dv/dx|_F = (den - x F a'(x)) / den^2,  dv/dF|_x = -x a / den^2
         dv_dx = (den - x * F * da * dsm) / den**2
         dv_dF_x = -x * a / den**2
-        dv_dP = np.where(cap, 1.0 / B, dv_dx)
-        dv_dF = np.where(cap, -p.alpha_max / B, -dv_dx + dv_dF_x)   # x = P - F
+        out["dv_dP"] = np.where(cap, 1.0 / B, dv_dx)
+        out["dv_dF"] = np.where(cap, -p.alpha_max / B, -dv_dx + dv_dF_x)   # x = P - F
         dlam = np.where(lam_raw > 0.0, 2.0 * p.lambda2_per_mm2 * (lc_mm - p.lc0_mm), 0.0)
-        dF_dlc = p.P0_mN_mm2 * caf * dlam
-        dP_dLm = p.mu_SE_mN_mm3 * dpos
-        out.update({"dP_dLm": dP_dLm, "dP_dlc": -dP_dLm, "dvc_dP": dv_dP,
-                    "dvc_dlc": dv_dP * (-dP_dLm) + dv_dF * dF_dlc})
+        out["dF_dlc"] = p.P0_mN_mm2 * caf * dlam
     return out
-
-
-def ce_velocity(P: Array, lc_mm: Array, caf: Array, p: ModelParams) -> Array:
-    """CE lengthening velocity v_c (mm/s) for a given SE stress P (see :func:`hill`)."""
-    # invert the SE relation only to reuse hill(); L_m enters through P alone
-    F = p.P0_mN_mm2 * hill_force_length(lc_mm, p) * caf
-    B = p.B_ce_mN_s_mm3
-    x = P - F
-    w = p.fv_smooth_mN_mm2
-    if w > 0.0:
-        sm = 0.5 * (1.0 + np.tanh(x / w))
-    else:
-        sm = (x >= 0.0).astype(float)
-    a = p.alpha_m_s_mm + (p.alpha_p_s_mm - p.alpha_m_s_mm) * sm
-    vc = x / (B + a * F)
-    cap = (x > 0.0) & (1.0 + p.alpha_p_s_mm * vc > p.alpha_max)
-    return np.where(cap, (P - p.alpha_max * F) / B, vc)
 
 
 def initial_lc_mm(p: ModelParams) -> float:
