@@ -103,7 +103,12 @@ def test_sigkill_during_simulations_then_rerun(clean_run, tmp_path):
     # nothing half-written is ever visible under the final name
     for nc in cases.glob("*.nc") if cases.exists() else []:
         io.read_case(nc)
+    # Snakemake's directory lock survives a SIGKILL (by design); its own advice is --unlock
     res = _run(wf)
+    if res.returncode != 0:
+        assert "--unlock" in res.stdout + res.stderr, res.stdout[-3000:] + res.stderr[-3000:]
+        assert _run(wf, "--unlock").returncode == 0
+        res = _run(wf)
     assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-4000:]
     for rel in ("results/tables/cases.csv", "results/figures/fig10_speed_vs_freq.csv"):
         assert (wf / rel).read_bytes() == (clean_run / rel).read_bytes(), rel
@@ -132,7 +137,7 @@ def test_concurrent_writers_never_leave_a_mixed_file(tmp_path):
     cmd = [sys.executable, "-m", "eelpipe.cli", "simulate", "--E-Pa", "1.0e5", "--D", "0.01",
            "--freq-Hz", "2", "--t-end-s", "0.6", "--set", "avg_cycles=1", "--quiet",
            "--out", str(out)]
-    procs = [subprocess.Popen(cmd, stderr=subprocess.PIPE) for _ in range(2)]
+    procs = [subprocess.Popen(cmd, stderr=subprocess.DEVNULL) for _ in range(2)]
     for p in procs:
         assert p.wait(timeout=300) == 0
     ds = io.read_case(out)
