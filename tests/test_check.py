@@ -23,7 +23,7 @@ def _write(path, rows, cols=COLS):
 
 def _cli(*args):
     return subprocess.run([sys.executable, "-m", "eelpipe.cli", "check", *args],
-                          capture_output=True, text=True)
+                          capture_output=True, text=True, check=False)
 
 
 def test_identical_tables_pass(tmp_path):
