@@ -102,11 +102,8 @@ def simulate_case(p: ModelParams, progress: Callable[[float, float, int], None] 
     if p.solver == "reference":
         return _reference(p, chain, y0, atol, t_bound, wall0)
 
-    def fun(t: float, y: Array) -> Array:
-        return chain.rhs(t, y)
-
     method = Radau if p.solver == "radau" else BDF
-    solver = method(fun, 0.0, y0, t_bound, rtol=p.rtol, atol=atol, jac=chain.jac)
+    solver = method(chain.rhs, 0.0, y0, t_bound, rtol=p.rtol, atol=atol, jac=chain.jac)
     _use_structured_lu(solver, chain)
     dt = p.dt_out_s
     t_samples: list[Array] = [np.array([0.0])]

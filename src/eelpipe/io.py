@@ -44,9 +44,8 @@ def _series(res: Any, idx: np.ndarray) -> dict[str, np.ndarray]:
     q, qd = Y[:, :nq], Y[:, nq:2 * nq]
     cx, cy = ch.com(q)
     vx, vy = ch.velocities(q, qd)
-    out = {"t": t, "q": q, "qd": qd, "com_x": cx, "com_y": cy,
-           "com_vx": vx @ ch.m / ch.M_tot, "com_vy": vy @ ch.m / ch.M_tot}
-    return out
+    return {"t": t, "com_x": cx, "com_y": cy,
+            "com_vx": vx @ ch.m / ch.M_tot, "com_vy": vy @ ch.m / ch.M_tot}
 
 
 def build_dataset(res: Any) -> xr.Dataset:
@@ -62,18 +61,14 @@ def build_dataset(res: Any) -> xr.Dataset:
     if k_avg >= 1:
         t0w = res.t_cycle[-1 - k_avg]
         t1w = res.t_cycle[-1]
-        # window samples on the dt_out grid; exact cycle boundaries replace the end points
-        inner = np.nonzero((res.t > t0w + 1e-9) & (res.t < t1w - 1e-9))[0]
-        tw = np.concatenate([[t0w], res.t[inner], [t1w]])
-        Yw = np.concatenate([res.y_cycle[-1 - k_avg][None], res.y[inner], res.y_cycle[-1][None]])
-        # keep the grid uniform: cycle boundaries coincide with grid points when T/dt is integer
+        # a uniform dt_out grid over the window, its ends on the exact cycle boundaries (when
+        # T/dt is an integer the grid is the solver's sample grid itself)
         n_per = round(T / p.dt_out_s)
         if abs(n_per * p.dt_out_s - T) < 1e-9:
             tw = t0w + np.arange(n_per * k_avg + 1) * p.dt_out_s
-            Yw = _interp_rows(res.t, res.y, tw, res.t_cycle, res.y_cycle)
         else:
             tw = np.linspace(t0w, t1w, round((t1w - t0w) / p.dt_out_s) + 1)
-            Yw = _interp_rows(res.t, res.y, tw, res.t_cycle, res.y_cycle)
+        Yw = _interp_rows(res.t, res.y, tw, res.t_cycle, res.y_cycle)
     else:
         tw = res.t[-1:]
         Yw = res.y[-1:]
