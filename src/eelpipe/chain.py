@@ -25,6 +25,14 @@ from .params import ModelParams
 Array = NDArray[np.float64]
 
 
+def _scatter_D(X: Array) -> Array:
+    """X D for X (..., m, N-1) and the difference matrix D (psi = D phi): (..., m, N)."""
+    out = np.zeros((*X.shape[:-1], X.shape[-1] + 1))
+    out[..., :-1] -= X
+    out[..., 1:] += X
+    return out
+
+
 class ChainBlowUp(RuntimeError):
     """Raised from the right-hand side when the state is no longer finite."""
 
@@ -328,6 +336,115 @@ class Chain:
         dy[self.i_en + 2] = float(M_damp @ psid)  # power dissipated by body viscosity
         return dy
 
+    def rhs_stages(self, t: Array, Y: Array) -> Array:
+        """dy/dt at several states at once: ``t`` (k,), ``Y`` (k, n_state) -> (k, n_state).
+
+        The same equations as :meth:`rhs` (tested equal), batched over the k states so that an
+        implicit Runge-Kutta stepper evaluates all its stages in one call.
+        """
+        self.nfev += Y.shape[0]
+        N, h, nq = self.N, self.h, self.nq
+        p = self.p
+        k = Y.shape[0]
+        phi = Y[:, 2:nq]
+        om = Y[:, nq + 2:2 * nq]
+        c, s = np.cos(phi), np.sin(phi)
+        om2 = om * om
+        B4 = np.empty((4, k, N))
+        np.multiply(om, s, out=B4[0])
+        np.multiply(om, c, out=B4[1])
+        np.multiply(om2, c, out=B4[2])
+        np.multiply(om2, s, out=B4[3])
+        P4 = B4 @ self._hCT                       # (h/2) C (.)  (§1.2)
+        vx = Y[:, nq:nq + 1] - P4[0]              # link-centre velocities (k, N)
+        vy = Y[:, nq + 1:nq + 2] + P4[1]
+        psi = phi[:, 1:] - phi[:, :-1]
+        psid = om[:, 1:] - om[:, :-1]
+        j0 = self._j0
+        caf = np.broadcast_to(self.calcium.caf_value(t), (k, 2 * self.n_act))
+        n = self.n_act
+        if self.hill:
+            ps = 0.5 * psi[:, j0:]
+            c2, s2 = np.cos(ps), np.sin(ps)
+            tws = self.two_w_h[j0:] * s2
+            base = c2 - 1.0
+            Lm = self._Lm0 * (1.0 + np.concatenate([base + tws, base - tws], axis=1))  # Eq. 7-8
+            lc = Y[:, self.i_lc:self.i_en]
+            hl = mus.hill(Lm, lc, caf, p)
+            P, vc = hl["P"], hl["vc"]
+            f_act = self._cA2 * (P / p.P0_mN_mm2)  # §3.4
+        else:
+            f_act = self._cA2 * caf
+        fL = np.zeros((k, N - 1))
+        fR = np.zeros((k, N - 1))
+        fL[:, j0:] = f_act[:, :n]
+        fR[:, j0:] = f_act[:, n:]
+        if self.exact:
+            c2f, s2f = np.cos(0.5 * psi), np.sin(0.5 * psi)
+            tw = self.two_w_h
+            dR = c2f - 1.0 - tw * s2f
+            dL = c2f - 1.0 + tw * s2f
+            dRd = -0.5 * psid * (s2f + tw * c2f)
+            dLd = -0.5 * psid * (s2f - tw * c2f)
+            LR = self.w * c2f + 0.5 * h * s2f
+            LL = self.w * c2f - 0.5 * h * s2f
+            M_mus = fL * LL - fR * LR
+            M_damp = self.gam * (dLd * LL - dRd * LR)
+            Mj = M_mus + self.k * (dL * LL - dR * LR) + M_damp
+        else:   # study Eq. 11
+            M_mus = (fL - fR) * self.w - 0.25 * h * (fL + fR) * psi
+            M_damp = self._damp_h * psid
+            Mj = M_mus + self._EI_h * psi + M_damp
+        dM = np.empty((k, N))
+        dM[:, 0] = Mj[:, 0]
+        np.subtract(Mj[:, 1:], Mj[:, :-1], out=dM[:, 1:-1])
+        dM[:, -1] = -Mj[:, -1]
+        m = self.m
+        G2 = np.empty((2, k, N))                  # g = h W - m alpha
+        if self.fluid:
+            Wx, Wy = taylor_force(vx, vy, c, s, self.radius, p.rho_f_kg_m3, p.mu_f_Pa_s,
+                                  p.C_D, p.C_T, p.vn_eps_m_s)
+            P_fluid = h * (np.einsum("ij,ij->i", Wx, vx) + np.einsum("ij,ij->i", Wy, vy))
+            np.multiply(h, Wx, out=G2[0])
+            np.multiply(h, Wy, out=G2[1])
+            G2[0] += m * P4[2]
+            G2[1] += m * P4[3]
+        else:
+            P_fluid = np.zeros(k)
+            np.multiply(m, P4[2], out=G2[0])
+            np.multiply(m, P4[3], out=G2[1])
+        CG = G2 @ self.C                          # C^T g, (2, k, N)
+        R = np.empty((k, nq))
+        R[:, 0] = G2[0].sum(axis=1)
+        R[:, 1] = G2[1].sum(axis=1)
+        R[:, 2:] = 0.5 * h * (c * CG[1] - s * CG[0]) + dM
+        # mass matrix (§1.5), one per state
+        Mm = np.empty((k, nq, nq))
+        blk = Mm[:, 2:, 2:]
+        np.multiply(c[:, :, None], c[:, None, :], out=blk)
+        blk += s[:, :, None] * s[:, None, :]
+        blk *= self.Mc
+        blk[:, self._diagN[0], self._diagN[1]] += self.J
+        Mm[:, 0, 0] = Mm[:, 1, 1] = self.M_tot
+        Mm[:, 0, 1] = Mm[:, 1, 0] = 0.0
+        Mm[:, 0, 2:] = Mm[:, 2:, 0] = -0.5 * h * self.Ctm * s
+        Mm[:, 1, 2:] = Mm[:, 2:, 1] = 0.5 * h * self.Ctm * c
+        try:
+            acc = np.linalg.solve(Mm, R[:, :, None])[:, :, 0]
+        except np.linalg.LinAlgError as exc:
+            raise ChainBlowUp(f"mass-matrix solve failed at t = {t[0]:.6g} s") from exc
+        if not np.all(np.isfinite(acc)):
+            raise ChainBlowUp(f"state not finite at t = {t[0]:.6g} s")
+        dy = np.empty_like(Y)
+        dy[:, :nq] = Y[:, nq:2 * nq]
+        dy[:, nq:2 * nq] = acc
+        if self.hill:
+            dy[:, self.i_lc:self.i_en] = vc
+        dy[:, self.i_en] = -np.einsum("ij,ij->i", M_mus, psid)   # muscle power into the body
+        dy[:, self.i_en + 1] = -P_fluid                            # power into the water
+        dy[:, self.i_en + 2] = np.einsum("ij,ij->i", M_damp, psid)  # viscous dissipation
+        return dy
+
     def rhs_reference(self, t: float, y: Array) -> Array:
         """Readable right-hand side built from :meth:`joint_terms` (tests compare :meth:`rhs`)."""
         N, h = self.N, self.h
@@ -382,45 +499,45 @@ class Chain:
         return dy
 
     # ---- structured Jacobian ------------------------------------------------------------------
-    def jac(self, t: float, y: Array) -> Array:
-        """Jacobian of :meth:`rhs` keeping the stiff couplings exactly (docs/model-choices.md).
+    def joint_derivatives(self, t: float | Array, Y: Array) -> dict[str, Array]:
+        """The stiff, muscle-regime-dependent Jacobian entries at k states (batched).
 
-        Kept: d(qdot)/dqdot = I; the joint spring, dashpot and muscle-force terms of the
-        generalised forces (tridiagonal in the link angles), premultiplied by M(q)^-1; the CE
-        equations d(v_c)/d(psi, l_c). Dropped (non-stiff, rates << 1/step): the dependence of
-        M(q) on q, the centripetal terms, the water forces. Radau's simplified Newton iteration
-        only needs an approximate Jacobian; accuracy is controlled by the error estimate.
+        ``t`` (k,) and ``Y`` (k, n_state) -> arrays with a leading axis k:
+        ``dM_dpsi`` (k, N-1): d(joint moment)/d(psi) (springs and muscles);
+        ``dMj_dlc`` (k, 2 n_act): d(moment at the muscle's joint)/d(l_c);
+        ``dvc_dpsi``, ``dvc_dlc`` (k, 2 n_act): derivatives of the CE velocity (Hill only).
+        Joint-space derivatives: :meth:`jac` and :class:`StageSolver` scatter them.
         """
         N, h, nq = self.N, self.h, self.nq
         p = self.p
-        q, qd = y[:nq], y[nq:2 * nq]
-        phi, om = q[2:], qd[2:]
-        psi = phi[1:] - phi[:-1]
-        psid = om[1:] - om[:-1]
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        Y = np.atleast_2d(Y)
+        phi = Y[:, 2:nq]
+        psi = phi[:, 1:] - phi[:, :-1]
+        psid = Y[:, nq + 3:2 * nq] - Y[:, nq + 2:2 * nq - 1]
         dR, dL, _dRd, _dLd, LR, LL = self.strains(psi, psid)
         act = self.active
         n = self.n_act
-        lc = y[self.i_lc:self.i_en]
-        caf, _ = self.calcium.caf(t)
-        fL = np.zeros(N - 1)
-        fR = np.zeros(N - 1)
+        k = Y.shape[0]
+        fL = np.zeros((k, N - 1))
+        fR = np.zeros((k, N - 1))
         cA = self.force_scale * self.area_act
-        # muscle force and its derivatives w.r.t. the strain Delta and l_c (Hill only)
-        dfL_dD = np.zeros(N - 1)
-        dfR_dD = np.zeros(N - 1)
+        dfL_dD = np.zeros((k, N - 1))
+        dfR_dD = np.zeros((k, N - 1))
+        out: dict[str, Array] = {}
+        caf = np.broadcast_to(self.calcium.caf_value(t), (k, 2 * n))
         if self.hill:
-            Lm = p.Lm0_mm * (1.0 + np.concatenate([dL[act], dR[act]]))
+            lc = Y[:, self.i_lc:self.i_en]
+            Lm = p.Lm0_mm * (1.0 + np.concatenate([dL[:, act], dR[:, act]], axis=1))
             hl = mus.hill(Lm, lc, caf, p, derivatives=True)
-            P = hl["P"]
-            chi = P / p.P0_mN_mm2
+            chi = hl["P"] / p.P0_mN_mm2
             dP_dDelta = hl["dP_dLm"] * p.Lm0_mm
-            dP_dlc = hl["dP_dlc"]
-            fL[act], fR[act] = cA * chi[:n], cA * chi[n:]
+            fL[:, act], fR[:, act] = cA * chi[:, :n], cA * chi[:, n:]
             dchi_dD = dP_dDelta / p.P0_mN_mm2
-            dfL_dD[act], dfR_dD[act] = cA * dchi_dD[:n], cA * dchi_dD[n:]
-            dchi_dlc = dP_dlc / p.P0_mN_mm2
+            dfL_dD[:, act], dfR_dD[:, act] = cA * dchi_dD[:, :n], cA * dchi_dD[:, n:]
+            dchi_dlc = hl["dP_dlc"] / p.P0_mN_mm2
         else:
-            fL[act], fR[act] = cA * caf[:n], cA * caf[n:]
+            fL[:, act], fR[:, act] = cA * caf[:, :n], cA * caf[:, n:]
         dDL_dpsi = LL / h
         dDR_dpsi = -LR / h
         if self.exact:
@@ -429,56 +546,66 @@ class Chain:
             dLL = -0.5 * self.w * s2 - 0.25 * h * c2
             GL = fL + self.k * dL
             GR = fR + self.k * dR
-            dM_dpsi = ((self.k * dDL_dpsi + dfL_dD * dDL_dpsi) * LL + GL * dLL
-                       - (self.k * dDR_dpsi + dfR_dD * dDR_dpsi) * LR - GR * dLR)
-            dM_dpsid = self.gam * (LL**2 + LR**2) / h
+            out["dM_dpsi"] = ((self.k * dDL_dpsi + dfL_dD * dDL_dpsi) * LL + GL * dLL
+                              - (self.k * dDR_dpsi + dfR_dD * dDR_dpsi) * LR - GR * dLR)
+            out["dM_dpsid"] = self.gam * (LL**2 + LR**2) / h
             dM_dfL, dM_dfR = LL, -LR
-        else:
+        else:   # study Eq. 11
             dM_dfL = self.w - 0.25 * h * psi
             dM_dfR = -self.w - 0.25 * h * psi
-            dM_dpsi = (self.EI / h - 0.25 * h * (fL + fR)
-                       + dM_dfL * dfL_dD * dDL_dpsi + dM_dfR * dfR_dD * dDR_dpsi)
-            dM_dpsid = self.damp / h
+            out["dM_dpsi"] = (self.EI / h - 0.25 * h * (fL + fR)
+                              + dM_dfL * dfL_dD * dDL_dpsi + dM_dfR * dfR_dD * dDR_dpsi)
+            out["dM_dpsid"] = np.broadcast_to(self.damp / h, (k, N - 1))
+        if self.hill:
+            out["dMj_dlc"] = np.concatenate([dM_dfL[:, act] * cA * dchi_dlc[:, :n],
+                                             dM_dfR[:, act] * cA * dchi_dlc[:, n:]], axis=1)
+            out["dvc_dlc"] = hl["dvc_dlc"]
+            out["dvc_dpsi"] = hl["dvc_dP"] * dP_dDelta * np.concatenate(
+                [dDL_dpsi[:, act], dDR_dpsi[:, act]], axis=1)
+        return out
+
+    def jac(self, t: float, y: Array) -> Array:
+        """Jacobian of :meth:`rhs` keeping the stiff couplings exactly (docs/model-choices.md).
+
+        Kept: d(qdot)/dqdot = I; the joint spring, dashpot and muscle-force terms of the
+        generalised forces (tridiagonal in the link angles), premultiplied by M(q)^-1; the water
+        forces' velocity derivatives; the CE equations d(v_c)/d(psi, l_c). Dropped (non-stiff,
+        rates << 1/step): the dependence of M(q) on q, the centripetal terms, the water forces'
+        angle derivatives. A simplified Newton iteration only needs an approximate Jacobian;
+        accuracy is controlled by the error estimate.
+        """
+        _N, nq = self.N, self.nq
+        q, qd = y[:nq], y[nq:2 * nq]
+        phi, om = q[2:], qd[2:]
+        d = self.joint_derivatives(t, y)
+        Mphi, Minv = self.inverse_mass(phi, t)
+        MD = Mphi[:, 1:] - Mphi[:, :-1]                           # M^-1 D^T, (nq, N-1)
+        Jm = np.zeros((self.n_state, self.n_state))
+        Jm[:nq, nq:2 * nq] = np.eye(nq)
+        # d(Delta M)/d(phi) = -D^T diag(dM/dpsi) D,  psi = D phi
+        Jm[nq:2 * nq, 2:nq] = -_scatter_D(MD * d["dM_dpsi"][0])
+        Jm[nq:2 * nq, nq + 2:2 * nq] = -_scatter_D(MD * d["dM_dpsid"][0])
+        if self.fluid:
+            Jm[nq:2 * nq, nq:2 * nq] += Minv @ self._fluid_dR_dqd(phi, om, qd)
+        if self.hill:
+            jidx = np.concatenate([self.active, self.active])
+            cols = np.arange(self.i_lc, self.i_en)
+            Jm[nq:2 * nq, cols] = -MD[:, jidx] * d["dMj_dlc"][0]
+            Jm[cols, cols] = d["dvc_dlc"][0]
+            dv_dpsi = d["dvc_dpsi"][0]
+            Jm[cols, 2 + jidx] = -dv_dpsi                       # psi_j = phi_{j+1} - phi_j
+            Jm[cols, 3 + jidx] = dv_dpsi
+        return Jm
+
+    def inverse_mass(self, phi: Array, t: float = float("nan")) -> tuple[Array, Array]:
+        """M(q)^-1 (nq, nq) and its angle columns M^-1[:, 2:] (Cholesky inverse)."""
         Mm = self.mass_matrix(phi)
         c_fac, info = lapack.dpotrf(Mm, lower=0)
         Minv, info2 = lapack.dpotri(c_fac, lower=0)
         if info != 0 or info2 != 0:
             raise ChainBlowUp(f"mass matrix not positive definite at t = {t:.6g} s")
         Minv = np.triu(Minv) + np.triu(Minv, 1).T
-        Mphi = Minv[:, 2:]                                        # (nq, N)
-
-        def tri(d: Array) -> Array:
-            """-G diag(d) G^T: d(Delta M)/d(phi) for joint derivatives d (N-1)."""
-            K = np.zeros((N, N))
-            idx = np.arange(N - 1)
-            K[idx, idx] -= d
-            K[idx + 1, idx + 1] -= d
-            K[idx, idx + 1] += d
-            K[idx + 1, idx] += d
-            return K
-
-        Jm = np.zeros((self.n_state, self.n_state))
-        Jm[:nq, nq:2 * nq] = np.eye(nq)
-        Jm[nq:2 * nq, 2:nq] = Mphi @ tri(dM_dpsi)
-        Jm[nq:2 * nq, nq + 2:2 * nq] = Mphi @ tri(dM_dpsid)
-        if self.fluid:
-            Jm[nq:2 * nq, nq:2 * nq] += Minv @ self._fluid_dR_dqd(phi, om, qd)
-        if self.hill:
-            # d(Delta M_i)/d l_c at joint j: G[i, j] dM_j/df dF/dl_c, G = +1 (i = j), -1 (i = j+1)
-            dMj_dlc = np.concatenate([dM_dfL[act] * cA * dchi_dlc[:n],
-                                      dM_dfR[act] * cA * dchi_dlc[n:]])
-            jidx = np.concatenate([act, act])
-            cols = np.arange(self.i_lc, self.i_en)
-            Jm[nq:2 * nq, cols] = Mphi[:, jidx] * dMj_dlc - Mphi[:, jidx + 1] * dMj_dlc
-            # CE rows: v_c(P, l_c, CaF)
-            rows = cols
-            Jm[rows, cols] = hl["dvc_dlc"]
-            dv_dP = hl["dvc_dP"]
-            dv_dpsi = dv_dP * dP_dDelta * np.concatenate([dDL_dpsi[act], dDR_dpsi[act]])
-            # psi_j = phi_{j+1} - phi_j  ->  columns 2 + j (−) and 3 + j (+)
-            Jm[rows, 2 + jidx] = -dv_dpsi
-            Jm[rows, 3 + jidx] = dv_dpsi
-        return Jm
+        return Minv[:, 2:], Minv
 
     def _fluid_dR_dqd(self, phi: Array, om: Array, qd: Array) -> Array:
         """d R / d qdot of the water forces (nq x nq): sum_i h G_i^T (dW_i/dv_i) G_i (§2)."""
@@ -576,3 +703,106 @@ class StructuredLU:
             x[i_lc:i_en] = (r_l - self.W_lq @ x_q) / self.w_ll
         x[i_en:] = r[i_en:] / self.a
         return x
+
+
+class FrozenJacobian:
+    """Jacobian of :meth:`Chain.jac` plus the parts :class:`StageNewton` keeps frozen."""
+
+    def __init__(self, dense: Array, MD: Array, J_vv: Array) -> None:
+        self.dense, self.MD, self.J_vv = dense, MD, J_vv
+
+
+class StageNewton:
+    """Newton linear algebra for Radau IIA with the muscle terms exact per stage and iteration.
+
+    The Newton matrix of the collocation system, scaled by (h A)^-1, is
+    ``(h A)^-1 (x) I - blockdiag(J_1, J_2, J_3)`` with J_i the Jacobian at stage i. The muscle
+    terms of J_i (joint stiffness dM/dpsi, dM/dl_c, the CE rows) switch with the Hill regime
+    (SE slack/taut, force-velocity branch and cap) within milliseconds, so they are rebuilt at
+    every stage from the current iterate (:meth:`Chain.joint_derivatives`); M(q)^-1, the
+    dashpots and the water terms are frozen at the last Jacobian evaluation. Eliminating the
+    velocities (dv = (hA)^-1 dq - R_q) and the CE lengths (per muscle a 3x3 system over the
+    stages) leaves one dense (3 (N+2))^2 system in the coordinate increments.
+    """
+
+    per_iteration = True
+
+    def __init__(self, chain: Chain) -> None:
+        self.chain = chain
+        self.nlu = 0
+
+    def jac(self, t: float, y: Array) -> FrozenJacobian:
+        ch = self.chain
+        nq = ch.nq
+        dense = ch.jac(t, y)
+        Mphi, _ = ch.inverse_mass(y[2:nq], t)
+        return FrozenJacobian(dense, Mphi[:, 1:] - Mphi[:, :-1], dense[nq:2 * nq, nq:2 * nq])
+
+    def error_lu(self, J: FrozenJacobian, c: float) -> StructuredLU:
+        self.nlu += 1
+        return self.chain.factor(c * np.eye(J.dense.shape[0]) - J.dense)
+
+    def stage_system(self, J: FrozenJacobian, h: float, t: Array, Y: Array) -> _StageSystem:
+        self.nlu += 1
+        return _StageSystem(self.chain, J, h, t, Y)
+
+
+class _StageSystem:
+    def __init__(self, ch: Chain, J: FrozenJacobian, h: float, t: Array, Y: Array) -> None:
+        from scipy.linalg import lu_factor
+
+        from .radau import A_INV, A
+
+        nq, N = ch.nq, ch.N
+        self.ch, self.J = ch, J
+        Ah = A_INV / h                                            # (h A)^-1
+        self.Ah, self.hA = Ah, h * A
+        d = ch.joint_derivatives(t, Y)
+        cdiag = np.zeros((3, 3, N - 1))
+        cdiag[np.arange(3), np.arange(3)] = d["dM_dpsi"]
+        if ch.hill:
+            n = ch.n_act
+            # per muscle m: K_m = ((hA)^-1 - diag_i(dvc/dlc at stage i))^-1
+            Km = np.broadcast_to(Ah, (2 * n, 3, 3)).copy()
+            Km[:, np.arange(3), np.arange(3)] -= d["dvc_dlc"].T
+            self.K = np.linalg.inv(Km)                            # (2n, 3, 3)
+            self.e, self.g = d["dMj_dlc"], d["dvc_dpsi"]          # (3, 2n)
+            w = self.e[:, None, :] * np.moveaxis(self.K, 0, -1) * self.g[None, :, :]  # (3,3,2n)
+            cdiag[:, :, ch.active] += w[..., :n] + w[..., n:]
+        # S_ij = (Ah Ah)_ij I - Ah_ij J_vv + M^-1 D^T diag(c_ij) D  (coordinates q, 3 stages)
+        S = -Ah[:, :, None, None] * J.J_vv                        # (3, 3, nq, nq)
+        S[:, :, np.arange(nq), np.arange(nq)] += (Ah @ Ah)[:, :, None]
+        S[..., 2:] += _scatter_D(J.MD * cdiag[:, :, None, :])
+        S = S.transpose(0, 2, 1, 3)
+        self.lu = lu_factor(S.reshape(3 * nq, 3 * nq), check_finite=False)
+
+    def _scatter_muscles(self, x: Array) -> Array:
+        """Sum left and right muscle values (..., 2n) onto the joints (..., N-1)."""
+        ch = self.ch
+        out = np.zeros((*x.shape[:-1], ch.N - 1))
+        n = ch.n_act
+        out[..., ch.active] = x[..., :n] + x[..., n:]
+        return out
+
+    def solve(self, R: Array) -> Array:
+        from scipy.linalg import lu_solve
+
+        ch, J, Ah = self.ch, self.J, self.Ah
+        nq = ch.nq
+        R_q, R_v = R[:, :nq], R[:, nq:2 * nq]
+        rhs = R_v + Ah @ R_q - R_q @ J.J_vv.T
+        if ch.hill:
+            R_l = R[:, ch.i_lc:ch.i_en]
+            KR = np.einsum("mij,jm->im", self.K, R_l)             # sum_j K_ij R_l,j
+            rhs = rhs - self._scatter_muscles(self.e * KR) @ J.MD.T
+        X = lu_solve(self.lu, rhs.reshape(-1), check_finite=False).reshape(3, nq)
+        dZ = np.empty_like(R)
+        dZ[:, :nq] = X
+        dZ[:, nq:2 * nq] = Ah @ X - R_q
+        if ch.hill:
+            dpsi = X[:, 3:] - X[:, 2:-1]
+            jidx = np.concatenate([ch.active, ch.active])
+            u = R_l + self.g * dpsi[:, jidx]
+            dZ[:, ch.i_lc:ch.i_en] = np.einsum("mij,jm->im", self.K, u)
+        dZ[:, ch.i_en:] = self.hA @ R[:, ch.i_en:]
+        return dZ

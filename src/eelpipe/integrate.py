@@ -22,10 +22,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import BDF, Radau, solve_ivp
+from scipy.integrate import BDF, solve_ivp
 
-from .chain import Chain, ChainBlowUp
+from .chain import Chain, ChainBlowUp, StageNewton
 from .params import ModelParams
+from .radau import RadauIIA, TransformedNewton
 
 Array = NDArray[np.float64]
 
@@ -68,7 +69,7 @@ def absolute_tolerances(chain: Chain, scale: float = 1.0) -> Array:
     return atol * scale
 
 
-def _use_structured_lu(solver: Radau | BDF, chain: Chain) -> None:
+def _use_structured_lu(solver: BDF, chain: Chain) -> None:
     """Make a scipy Radau/BDF stepper factorise c I - J with the chain's block elimination."""
 
     def lu(A: Array) -> object:
@@ -102,9 +103,20 @@ def simulate_case(p: ModelParams, progress: Callable[[float, float, int], None] 
     if p.solver == "reference":
         return _reference(p, chain, y0, atol, t_bound, wall0)
 
-    method = Radau if p.solver == "radau" else BDF
-    solver = method(chain.rhs, 0.0, y0, t_bound, rtol=p.rtol, atol=atol, jac=chain.jac)
-    _use_structured_lu(solver, chain)
+    if p.solver == "radau":
+        if p.newton == "stage":
+            algebra = StageNewton(chain)
+            # a rebuilt system converges across regime switches, but its first contraction
+            # rates are poor predictors: no predictive abort, a few more iterations
+            solver = RadauIIA(chain.rhs_stages, algebra.jac, algebra, 0.0, y0, t_bound,
+                              rtol=p.rtol, atol=atol, newton_maxiter=8, abort_rate=2.0,
+                              predictive_abort=False)
+        else:
+            solver = RadauIIA(chain.rhs_stages, chain.jac, TransformedNewton(chain.factor), 0.0,
+                              y0, t_bound, rtol=p.rtol, atol=atol)
+    else:
+        solver = BDF(chain.rhs, 0.0, y0, t_bound, rtol=p.rtol, atol=atol, jac=chain.jac)
+        _use_structured_lu(solver, chain)
     dt = p.dt_out_s
     t_samples: list[Array] = [np.array([0.0])]
     y_samples: list[Array] = [y0[None, :]]
@@ -187,7 +199,10 @@ def simulate_case(p: ModelParams, progress: Callable[[float, float, int], None] 
     t_all = np.concatenate(t_samples)
     y_all = np.concatenate(y_samples, axis=0)
     stats = {"nfev": float(chain.nfev), "njev": float(getattr(solver, "njev", 0)),
-             "nlu": float(getattr(solver, "nlu", 0)), "n_steps": float(n_steps),
+             "nlu": float(getattr(getattr(solver, "algebra", solver), "nlu", 0)),
+             "n_steps": float(n_steps), "n_newton_iter": float(getattr(solver, "n_iter", np.nan)),
+             "n_rejected": float(getattr(solver, "n_rejected", np.nan)),
+             "n_newton_fail": float(getattr(solver, "n_newton_fail", np.nan)),
              "wall_time_s": time.perf_counter() - wall0, "t_end_s": float(t_cyc[-1])}
     # drop samples beyond the last cycle boundary when we stopped on steady state
     if status == "ok" and t_end_s is None:

@@ -342,8 +342,11 @@ properties:
         type: number
         minimum: 0.0
       solver:
-        description: "integrator: 'radau' (scipy Radau IIA stepper with the structured Jacobian and block-eliminated LU: the fast path), 'bdf' (same with BDF), 'reference' (textbook solve_ivp Radau, dense finite-difference Jacobian); default 'radau'"
+        description: "integrator: 'radau' (eelpipe's Radau IIA stepper with batched stages, the structured Jacobian and block-eliminated LUs: the fast path), 'bdf' (scipy BDF with the same Jacobian), 'reference' (textbook solve_ivp Radau, dense finite-difference Jacobian); default 'radau'"
         enum: ["radau", "bdf", "reference"]
+      newton:
+        description: "Newton linear algebra of the 'radau' solver: 'stage' (muscle terms of the Jacobian rebuilt per stage and iteration, robust across the Hill regime switches) or 'simplified' (one frozen Jacobian, classical RADAU5); default 'stage'"
+        enum: ["stage", "simplified"]
       rtol:
         description: "solver relative tolerance; default 0.001"
         type: number
