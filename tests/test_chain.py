@@ -122,3 +122,47 @@ def test_structured_lu_solves_the_newton_matrix(c):
     Wb = np.eye(y.size) - (1.0 / c) * J            # BDF's form I - c J
     xb = ch.factor(Wb).solve(r)
     np.testing.assert_allclose(Wb @ xb, r, atol=1e-8 * np.abs(r).max())
+
+
+@pytest.mark.parametrize("muscle_model", ["hill", "caf_only"])
+@pytest.mark.parametrize("moment", ["linear", "exact"])
+def test_batched_stage_rhs_equals_rhs(muscle_model, moment):
+    ch = Chain(ModelParams(muscle_model=muscle_model, moment=moment))
+    y = _spun_state(ch)
+    rng = np.random.default_rng(3)
+    Y = y + 1e-3 * rng.standard_normal((3, y.size)) * np.maximum(np.abs(y), 1e-2)
+    t = np.array([0.1, 1.37, 2.6])
+    batched = ch.rhs_stages(t, Y)
+    for i in range(3):
+        one = ch.rhs(t[i], Y[i])
+        np.testing.assert_allclose(batched[i], one, rtol=1e-9, atol=1e-10 * np.abs(one).max())
+
+
+@pytest.mark.parametrize("kw", [{}, {"moment": "exact"}, {"muscle_model": "caf_only"},
+                                {"fluid": False}])
+def test_stage_newton_solves_the_stage_coupled_system(kw):
+    """StageNewton's block elimination == a dense solve of ((hA)^-1 (x) I - diag(J_i)) dZ = R
+    with J_i = Chain.jac at each stage (same angles and velocities, different CE lengths and
+    times, so M(q)^-1 and the water terms are the same at the three stages)."""
+    from eelpipe import radau
+    from eelpipe.chain import StageNewton
+
+    ch = Chain(ModelParams(**kw))
+    y = _spun_state(ch)
+    rng = np.random.default_rng(1)
+    Y = np.repeat(y[None], 3, axis=0)
+    if ch.hill:   # put the muscles in different regimes at the three stages
+        Y[:, ch.i_lc:ch.i_en] += 0.05 * rng.standard_normal((3, ch.n_lc))
+    t = 0.4 + np.array([0.0, 0.003, 0.006])
+    h = 0.01
+    alg = StageNewton(ch)
+    system = alg.stage_system(alg.jac(t[0], y), h, t, Y)
+    R = rng.standard_normal((3, ch.n_state))
+    dZ = system.solve(R)
+    n = ch.n_state
+    blocks = np.zeros((3 * n, 3 * n))
+    for i in range(3):
+        blocks[i * n:(i + 1) * n, i * n:(i + 1) * n] = ch.jac(t[i], Y[i])
+    M = np.kron(radau.A_INV / h, np.eye(n)) - blocks
+    expected = np.linalg.solve(M, R.reshape(-1)).reshape(3, n)
+    np.testing.assert_allclose(dZ, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
