@@ -429,10 +429,11 @@ class Chain:
         Mm[:, 0, 1] = Mm[:, 1, 0] = 0.0
         Mm[:, 0, 2:] = Mm[:, 2:, 0] = -0.5 * h * self.Ctm * s
         Mm[:, 1, 2:] = Mm[:, 2:, 1] = 0.5 * h * self.Ctm * c
-        try:
-            acc = np.linalg.solve(Mm, R[:, :, None])[:, :, 0]
-        except np.linalg.LinAlgError as exc:
-            raise ChainBlowUp(f"mass-matrix solve failed at t = {t[0]:.6g} s") from exc
+        acc = np.empty((k, nq))
+        for i in range(k):      # Cholesky solves: small k (stages), cheaper than a batched LU
+            _, acc[i], info = lapack.dposv(Mm[i], R[i], lower=0, overwrite_a=1, overwrite_b=1)
+            if info != 0:
+                raise ChainBlowUp(f"mass-matrix solve failed at t = {t[i]:.6g} s (info {info})")
         if not np.all(np.isfinite(acc)):
             raise ChainBlowUp(f"state not finite at t = {t[0]:.6g} s")
         dy = np.empty_like(Y)

@@ -141,9 +141,11 @@ class RadauIIA:
                  algebra: NewtonAlgebra, t0: float, y0: Array, t_bound: float,
                  rtol: float, atol: float | Array, newton_maxiter: int = 6,
                  max_step: float = np.inf, rebuild_rate: float = 0.2,
-                 abort_rate: float = 1.0, predictive_abort: bool = True) -> None:
+                 abort_rate: float = 1.0, predictive_abort: bool = True,
+                 rebuild_first: bool = True) -> None:
         self.fun, self.jac_fun, self.algebra = fun, jac, algebra
         self.rebuild_rate = rebuild_rate
+        self.rebuild_first = rebuild_first
         self.abort_rate, self.predictive_abort = abort_rate, predictive_abort
         self.t, self.y = float(t0), np.array(y0, dtype=float)
         self.t_bound = float(t_bound)
@@ -198,7 +200,8 @@ class RadauIIA:
             if not np.all(np.isfinite(F)):
                 return False, k + 1, Z, np.inf
             rebuilt = False
-            if self.system is None or (self.algebra.per_iteration and k == 0):
+            if self.system is None or (self.algebra.per_iteration and k == 0
+                                       and self.rebuild_first):
                 self.system = self.algebra.stage_system(self.J, h, tt, Y)
                 rebuilt = True
             R = F - A_h @ Z
