@@ -128,3 +128,22 @@ def test_speed_converges_in_solver_tolerance():
         x, y = ch.com(res.y_cycle[:, :ch.nq])
         out[rtol] = np.hypot(x[-1] - x[0], y[-1] - y[0])
     assert out[1e-3] == pytest.approx(out[1e-5], rel=1e-3)
+
+
+@pytest.mark.parametrize("kw", [{}, {"muscle_model": "caf_only", "moment": "exact"}])
+def test_newton_variants_agree_with_the_textbook_path(kw):
+    """The stage-exact Newton, the classical simplified Newton and the textbook solve_ivp(Radau)
+    integrate the same equations: the COM displacement over 0.6 s agrees to the tolerance level,
+    and the stage-exact Newton fails no more often than the simplified one."""
+    disp, stats = {}, {}
+    for name, over in (("stage", {"newton": "stage"}), ("simplified", {"newton": "simplified"}),
+                       ("reference", {"solver": "reference"})):
+        res = simulate_case(ModelParams(**kw, **over), t_end_s=0.6)
+        assert res.status == "ok", res.message
+        ch = res.chain
+        x, y = ch.com(res.y[[0, -1], :ch.nq])
+        disp[name] = np.hypot(x[1] - x[0], y[1] - y[0])
+        stats[name] = res.stats
+    assert disp["stage"] == pytest.approx(disp["reference"], rel=2e-3)
+    assert disp["simplified"] == pytest.approx(disp["reference"], rel=2e-3)
+    assert stats["stage"]["n_newton_fail"] <= stats["simplified"]["n_newton_fail"]
