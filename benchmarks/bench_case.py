@@ -82,7 +82,7 @@ def main() -> None:
                 w_ref = time.perf_counter() - t0
                 d_f, d_r = _displacement(fast), _displacement(ref)
                 row.update({"wall_fast_s": w_fast, "nfev_fast": fast.stats["nfev"],
-                            "wall_simp_s": w_simp,
+                            "wall_simp_s": w_simp, "nfev_simp": simp.stats["nfev"],
                             "wall_ref_s": w_ref, "nfev_ref": ref.stats["nfev"],
                             "ratio": w_ref / w_fast,
                             "disp_rel_diff": abs(d_f - d_r) / max(d_r, 1e-300)})
