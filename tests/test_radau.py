@@ -53,7 +53,7 @@ def test_stiff_linear_problem_is_solved_to_tolerance(rtol):
 
 def test_order_five_on_a_smooth_problem():
     """Fixed steps (a huge tolerance never rejects and max_step sets h): error ~ h^5."""
-    L, g, fun = _stiff_linear()
+    _, g, _ = _stiff_linear()
     L = np.array([[-2.0, 1.0, 0.0], [0.0, -1.0, 0.5], [0.3, 0.0, -0.5]])
 
     def f2(t, Y):

@@ -147,3 +147,14 @@ def test_newton_variants_agree_with_the_textbook_path(kw):
     assert disp["stage"] == pytest.approx(disp["reference"], rel=2e-3)
     assert disp["simplified"] == pytest.approx(disp["reference"], rel=2e-3)
     assert stats["stage"]["n_newton_fail"] <= stats["simplified"]["n_newton_fail"]
+
+
+def test_xarray_free_writer_gives_the_same_file(tmp_path):
+    """`eelpipe simulate` writes CaseData with netCDF4 directly (no xarray import); the file is
+    byte-identical to writing the equivalent xarray Dataset with to_netcdf."""
+    res = simulate_case(ModelParams(freq_Hz=3.0), t_end_s=0.4)
+    a = io.write_case(io.build_case(res), tmp_path / "direct.nc")
+    b = io.write_case(io.build_dataset(res), tmp_path / "xarray.nc")
+    assert a.read_bytes() == b.read_bytes()
+    ds = io.read_case(a)
+    assert ds["com_x"].attrs["units"] == "m"

@@ -5,6 +5,14 @@ into the Dataset (time series in the analysis window every dt_out, a 10 ms recor
 run, per-cycle values, scalar metrics, every parameter as an attribute). ``write_case`` writes it
 to a temporary file in the target folder and renames it into place, so a reader never sees a
 partial file. Nothing time-dependent (dates, hostnames) is stored.
+
+``build_case`` is ``build_dataset`` without xarray: the same variables as plain numpy arrays in
+a :class:`CaseData` (``build_dataset(res)`` is ``build_case(res).to_dataset()``), and
+``write_case`` writes a CaseData with netCDF4-python directly, making the calls xarray's
+``to_netcdf`` makes for the Dataset (same file, byte for byte, with the library versions this
+was checked with: benchmarks/bench_overhead.py prints the comparison). ``eelpipe simulate``
+uses that path, so a sweep job never imports xarray and pandas (~0.3 s); nor does importing
+this module (xarray is imported where a Dataset is made or read).
 """
 
 from __future__ import annotations
@@ -12,15 +20,19 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import xarray as xr
 
 from . import MODEL_VERSION, __version__
 from .metrics import METRIC_UNITS, body_frame, case_metrics, mean_speed, nan_metrics
-from .muscle import stimulus
 from .params import ModelParams, case_id
+
+if TYPE_CHECKING:
+    import xarray as xr
+
+# ``eelpipe.muscle`` (stimulus) is imported inside build_case: it pulls in scipy.integrate
+# (~0.4 s), which readers of case files (``eelpipe metrics``, figures) do not need.
 
 FULL_RECORD_DT_S = 0.01
 OK_STATUSES = ("ok", "not_steady")
@@ -31,8 +43,76 @@ FLOAT32_VARS = ("midline_x", "midline_y", "body_x", "active_moment", "muscle_for
                 "muscle_force_right")
 
 
-def _var(dims: tuple[str, ...] | str, data: Any, units: str, long_name: str) -> xr.Variable:
-    return xr.Variable(dims, np.asarray(data), {"units": units, "long_name": long_name})
+#: every data variable with a dimension: deflate level 1 with byte shuffle (docs/case-file.md)
+COMPRESSION = {"zlib": True, "complevel": 1, "shuffle": True}
+
+
+class Var:
+    """One variable of a :class:`CaseData`: dims, numpy values, attrs (like an xr.Variable)."""
+
+    __slots__ = ("attrs", "dims", "values")
+
+    def __init__(self, dims: tuple[str, ...] | str, values: Any, attrs: dict[str, Any]) -> None:
+        self.dims = (dims,) if isinstance(dims, str) else tuple(dims)
+        self.values = np.asarray(values)
+        self.attrs = attrs
+        if self.values.ndim != len(self.dims):
+            raise ValueError(f"dims {self.dims} do not match shape {self.values.shape}")
+
+    @property
+    def ndim(self) -> int:
+        return self.values.ndim
+
+    @property
+    def dtype(self) -> np.dtype:
+        return self.values.dtype
+
+    def astype(self, dtype: Any) -> Var:
+        return Var(self.dims, self.values.astype(dtype), self.attrs)
+
+    def __float__(self) -> float:
+        return float(self.values)
+
+
+class CaseData:
+    """A case as numpy arrays, without xarray: ``data_vars`` (dimensioned), ``coords``, then
+    ``scalars`` (the 0-d metrics), and ``attrs``. ``case[name]`` (a :class:`Var`, with
+    ``.values``), ``name in case`` and ``case.attrs`` work as on the Dataset, which is what
+    :func:`eelpipe.metrics.case_metrics` and :func:`scalar_metrics` use."""
+
+    def __init__(self, data_vars: dict[str, Var], coords: dict[str, Var],
+                 scalars: dict[str, Var], attrs: dict[str, Any]) -> None:
+        self.data_vars, self.coords, self.scalars, self.attrs = data_vars, coords, scalars, attrs
+
+    @property
+    def variables(self) -> dict[str, Var]:
+        """All variables in the order xarray holds (and writes) them for :meth:`to_dataset`."""
+        return {**self.data_vars, **self.coords, **self.scalars}
+
+    def __getitem__(self, name: str) -> Var:
+        for group in (self.data_vars, self.coords, self.scalars):
+            if name in group:
+                return group[name]
+        raise KeyError(name)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.data_vars or name in self.coords or name in self.scalars
+
+    def to_dataset(self) -> xr.Dataset:
+        """The xarray Dataset (what :func:`build_dataset` returns)."""
+        import xarray as xr
+
+        def xv(v: Var) -> xr.Variable:
+            return xr.Variable(v.dims, v.values, dict(v.attrs))
+
+        ds = xr.Dataset({k: xv(v) for k, v in self.data_vars.items()},
+                        coords={k: xv(v) for k, v in self.coords.items()}, attrs=dict(self.attrs))
+        # one merge for all scalars (assigning them one by one re-aligns the dataset every time)
+        return ds.assign({k: xv(v) for k, v in self.scalars.items()})
+
+
+def _var(dims: tuple[str, ...] | str, data: Any, units: str, long_name: str) -> Var:
+    return Var(dims, data, {"units": units, "long_name": long_name})
 
 
 def _series(res: Any, idx: np.ndarray) -> dict[str, np.ndarray]:
@@ -50,6 +130,13 @@ def _series(res: Any, idx: np.ndarray) -> dict[str, np.ndarray]:
 
 def build_dataset(res: Any) -> xr.Dataset:
     """Dataset of one run (docs/case-file.md)."""
+    return build_case(res).to_dataset()
+
+
+def build_case(res: Any) -> CaseData:
+    """The variables of :func:`build_dataset` as a :class:`CaseData` (no xarray involved)."""
+    from .muscle import stimulus
+
     p: ModelParams = res.params
     ch = res.chain
     L, T = p.length_m, p.period_s
@@ -151,22 +238,28 @@ def build_dataset(res: Any) -> xr.Dataset:
     }
     for name in FLOAT32_VARS:
         data[name] = data[name].astype(np.float32)
-    ds = xr.Dataset(data, coords=coords)
-    ds.attrs.update(_attrs(res))
-    metrics = case_metrics(ds) if k_avg >= 1 else nan_metrics()
+    case = CaseData(data, coords, {}, _attrs(res))
+    metrics = case_metrics(case) if k_avg >= 1 else nan_metrics()
     if k_avg >= 1:
         metrics["k_eff_min_N_m2"] = float(keff.min())
-    for k, v in metrics.items():
-        units, long_name = METRIC_UNITS[k]
-        ds[k] = _var((), v, units, long_name)
-    return ds
+    case.scalars = {k: _var((), v, *METRIC_UNITS[k]) for k, v in metrics.items()}
+    return case
 
 
 def _interp_rows(t: np.ndarray, y: np.ndarray, t_new: np.ndarray, t_cyc: np.ndarray,
                  y_cyc: np.ndarray) -> np.ndarray:
-    """Rows of y at t_new: exact where t_new hits a sample or a cycle boundary, else linear."""
-    tt = np.concatenate([t, t_cyc])
-    yy = np.concatenate([y, y_cyc])
+    """Rows of y at t_new: exact where t_new hits a sample or a cycle boundary, else linear.
+
+    Only the samples from the last one before t_new[0] to the first one after t_new[-1] take
+    part (t and t_cyc are increasing): the same neighbours, so the same numbers, as with all of
+    them, without copying and sorting the whole run.
+    """
+    i0 = max(int(np.searchsorted(t, t_new.min())) - 1, 0)
+    i1 = int(np.searchsorted(t, t_new.max(), side="right")) + 1
+    j0 = max(int(np.searchsorted(t_cyc, t_new.min())) - 1, 0)
+    j1 = int(np.searchsorted(t_cyc, t_new.max(), side="right")) + 1
+    tt = np.concatenate([t[i0:i1], t_cyc[j0:j1]])
+    yy = np.concatenate([y[i0:i1], y_cyc[j0:j1]])
     order = np.argsort(tt, kind="stable")
     tt, yy = tt[order], yy[order]
     tt, first = np.unique(tt, return_index=True)
@@ -197,18 +290,25 @@ def _attrs(res: Any) -> dict[str, Any]:
     return attrs
 
 
-def write_case(ds: xr.Dataset, path: str | os.PathLike[str]) -> Path:
-    """Write atomically: temp file in the same folder, fsync, os.replace."""
+def write_case(ds: xr.Dataset | CaseData, path: str | os.PathLike[str]) -> Path:
+    """Write atomically: temp file in the same folder, fsync, os.replace.
+
+    An xarray Dataset goes through ``to_netcdf``; a :class:`CaseData` through
+    :func:`_write_netcdf4` (no xarray), which gives the same file.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    encoding = {name: {"_FillValue": None} for name in ds.coords}
-    for name, var in ds.data_vars.items():
-        if var.ndim >= 1:
-            encoding[name] = {"zlib": True, "complevel": 1, "shuffle": True}
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp.nc", dir=path.parent)
     os.close(fd)
     try:
-        ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding)
+        if isinstance(ds, CaseData):
+            _write_netcdf4(ds, tmp)
+        else:
+            encoding = {name: {"_FillValue": None} for name in ds.coords}
+            for name, var in ds.data_vars.items():
+                if var.ndim >= 1:
+                    encoding[name] = dict(COMPRESSION)
+            ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding)
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -218,8 +318,71 @@ def write_case(ds: xr.Dataset, path: str | os.PathLike[str]) -> Path:
     return path
 
 
+def _write_netcdf4(case: CaseData, path: str) -> None:
+    """Write ``case`` the way ``case.to_dataset().to_netcdf(path, engine="netcdf4",
+    format="NETCDF4", encoding=...)`` in :func:`write_case` does, call for call (xarray's
+    ``NetCDF4DataStore``: global attributes, dimensions in order of first use, then per variable
+    createVariable with xarray's default arguments, its attributes, its data). CF details
+    reproduced: float data variables get ``_FillValue`` NaN, coordinates none; a data variable
+    gets a ``coordinates`` attribute naming the non-dimension coordinates on its dimensions.
+    """
+    import netCDF4
+
+    variables = case.variables
+    non_dim = [k for k, v in case.coords.items() if k not in v.dims]
+    coord_attr: dict[str, str] = {}
+    written: set[str] = set()
+    for name, v in variables.items():
+        if name in non_dim or name in v.dims:
+            continue
+        linked = sorted(c for c in non_dim if set(variables[c].dims) <= set(v.dims))
+        if linked:
+            coord_attr[name] = " ".join(linked)
+            written.update(linked)
+    attrs = dict(case.attrs)
+    if set(non_dim) - written:
+        attrs["coordinates"] = " ".join(sorted(set(non_dim) - written))
+    dims: dict[str, int] = {}
+    for v in variables.values():
+        for d, n in zip(v.dims, v.values.shape, strict=True):
+            dims.setdefault(d, n)
+    nc = netCDF4.Dataset(path, mode="w", clobber=True, diskless=False, persist=False,
+                         format="NETCDF4")
+    try:
+        for k, a in attrs.items():
+            nc.setncattr(k, a)
+        for d, n in dims.items():
+            nc.createDimension(d, n)
+        for name, v in variables.items():
+            is_coord = name in case.coords
+            data = v.values
+            if data.dtype.kind not in "fiu":  # bool, str, datetime: xarray's CF encoding needed
+                raise TypeError(f"{name}: dtype {data.dtype} is not written without xarray; "
+                                "write case.to_dataset() instead")
+            if data.dtype.byteorder not in "=|":
+                data = data.astype(data.dtype.newbyteorder("="))
+            args: dict[str, Any] = {"zlib": False, "complevel": 4, "shuffle": True}
+            if not is_coord and v.ndim >= 1:
+                args.update(COMPRESSION)
+            fill = None if is_coord or data.dtype.kind != "f" else data.dtype.type(np.nan)
+            var = nc.createVariable(name, data.dtype, v.dims, fletcher32=False, contiguous=False,
+                                    chunksizes=None, endian="native",
+                                    least_significant_digit=None, fill_value=fill, **args)
+            var_attrs = dict(v.attrs)
+            if name in coord_attr:
+                var_attrs["coordinates"] = coord_attr[name]
+            var.setncatts(var_attrs)
+            var.set_auto_maskandscale(False)
+            var.set_auto_chartostring(False)
+            var[...] = data
+    finally:
+        nc.close()
+
+
 def read_case(path: str | os.PathLike[str]) -> xr.Dataset:
     """Load a case file fully into memory; a corrupt/truncated file raises ValueError naming it."""
+    import xarray as xr
+
     try:
         with xr.open_dataset(path, engine="netcdf4") as ds:
             return ds.load()
@@ -227,7 +390,7 @@ def read_case(path: str | os.PathLike[str]) -> xr.Dataset:
         raise ValueError(f"cannot read case file {path}: {exc}") from exc
 
 
-def scalar_metrics(ds: xr.Dataset) -> dict[str, Any]:
+def scalar_metrics(ds: xr.Dataset | CaseData) -> dict[str, Any]:
     """The JSON-able summary printed by ``eelpipe metrics``."""
     out: dict[str, Any] = {"case_id": ds.attrs.get("case_id"), "status": ds.attrs.get("status")}
     for k in METRIC_UNITS:

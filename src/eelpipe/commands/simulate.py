@@ -25,7 +25,9 @@ def add_parser(sub: Any) -> None:
                    help="fixed end time: no steady-state stop (for tests and benchmarks)")
     p.add_argument("--out", required=True, help="output netCDF path")
     p.add_argument("--quiet", action="store_true", help="no progress output")
-    p.set_defaults(func=run)
+    # the case file is closed, fsynced and renamed when run() returns: the process may end
+    # without the interpreter's teardown (see eelpipe.cli)
+    p.set_defaults(func=run, fast_exit=True)
 
 
 def params_from_args(args: argparse.Namespace) -> Any:
@@ -76,9 +78,9 @@ def run(args: argparse.Namespace) -> int:
               f"solver = {p.solver}", file=sys.stderr, flush=True)
     with threadpool_limits(limits=1, user_api="blas"):
         res = simulate_case(p, progress=progress, t_end_s=args.t_end_s)
-        ds = io.build_dataset(res)
-    io.write_case(ds, args.out)
-    summary = io.scalar_metrics(ds)
+        case = io.build_case(res)  # the Dataset's variables without importing xarray
+    io.write_case(case, args.out)
+    summary = io.scalar_metrics(case)
     print(f"eelpipe simulate: status {res.status} ({res.message}); U = "
           f"{summary.get('speed_BL_per_s')} BL/s; wall {res.stats['wall_time_s']:.2f} s; "
           f"wrote {args.out}", file=sys.stderr, flush=True)
