@@ -67,6 +67,24 @@ def lighthill_efficiency(U: float, V: float) -> float:
     return 0.5 * (1.0 + U / V) if V and math.isfinite(V) else float("nan")
 
 
+#: a COM velocity oscillation smaller than this fraction of the tail's lateral velocity scale
+#: (f x tail amplitude) is numerical noise: without water the COM does not move at all (momentum
+#: is conserved, to the solver tolerance), and its "dominant frequency" would be that of noise
+COM_OSCILLATION_FLOOR_REL = 1e-3
+
+
+def _resolved_frequency(v: Array, dt_s: float, velocity_scale_m_s: float) -> float:
+    """dominant_frequency of a COM velocity, NaN when its oscillation is at the noise floor."""
+    v = np.asarray(v, float)
+    if v.size < 4 or not velocity_scale_m_s > 0.0:
+        return float("nan")
+    tt = np.arange(v.size)
+    resid = v - np.polyval(np.polyfit(tt, v, 2), tt)
+    if np.std(resid) < COM_OSCILLATION_FLOOR_REL * velocity_scale_m_s:
+        return float("nan")
+    return dominant_frequency(v, dt_s)
+
+
 def dominant_frequency(signal: Array, dt_s: float) -> float:
     """Frequency (Hz) of the largest FFT peak of a uniformly sampled signal.
 
@@ -101,8 +119,10 @@ METRIC_UNITS: dict[str, tuple[str, str]] = {
     "efficiency": ("1", "Lighthill efficiency (1 + U/V)/2"),
     "traveling_index": ("1", "COD travelling index zeta of the midline motion"),
     "cod_energy_fraction": ("1", "energy fraction of the dominant COD mode"),
-    "lateral_com_freq_Hz": ("Hz", "dominant frequency of the lateral COM velocity"),
-    "forward_com_freq_Hz": ("Hz", "dominant frequency of the forward COM velocity"),
+    "lateral_com_freq_Hz": ("Hz", "dominant frequency of the lateral COM velocity (NaN when "
+                            "its oscillation is at the numerical noise floor)"),
+    "forward_com_freq_Hz": ("Hz", "dominant frequency of the forward COM velocity (NaN when "
+                            "its oscillation is at the numerical noise floor)"),
     "muscle_work_per_cycle_J": ("J", "muscle work per cycle (analysis window mean)"),
     "fluid_dissipation_per_cycle_J": ("J", "energy dissipated into the water per cycle"),
     "damping_per_cycle_J": ("J", "energy dissipated by body viscosity per cycle"),
@@ -162,8 +182,8 @@ def case_metrics(ds: Any) -> dict[str, float]:
         "efficiency": lighthill_efficiency(U, V_disp),
         "traveling_index": zeta,
         "cod_energy_fraction": float(energy[0]),
-        "lateral_com_freq_Hz": dominant_frequency(v_lat[:-1], dt),
-        "forward_com_freq_Hz": dominant_frequency(v_fwd[:-1], dt),
+        "lateral_com_freq_Hz": _resolved_frequency(v_lat[:-1], dt, f * float(amp[-1])),
+        "forward_com_freq_Hz": _resolved_frequency(v_fwd[:-1], dt, f * float(amp[-1])),
         "muscle_work_per_cycle_J": work / n_cyc,
         "fluid_dissipation_per_cycle_J": fluid / n_cyc,
         "damping_per_cycle_J": damp / n_cyc,
