@@ -24,9 +24,9 @@ from pathlib import Path
 
 #: metric -> (rtol, atol, reason)
 TOLERANCES: dict[str, tuple[float, float, str]] = {
-    "speed_BL_per_s": (5e-3, 1e-4, "steady stop may fire one cycle later (steady_tol 2e-3); "
-                       "absolute floor: without water the COM drifts by ~3e-5 BL/s (momentum "
-                       "is conserved only to the solver tolerance)"),
+    "speed_BL_per_s": (5e-3, 1e-4, ("steady stop may fire one cycle later (steady_tol 2e-3); "
+                                    "absolute floor: without water the COM drifts by ~3e-5 BL/s "
+                                    "(momentum is conserved only to the solver tolerance)")),
     "speed_m_per_s": (5e-3, 2e-5, "same as speed_BL_per_s (L = 0.2 m)"),
     "wave_speed_BL_per_s": (1e-2, 1e-6, "phase fit over the analysis window"),
     "wave_speed_disp_BL_per_s": (1e-2, 1e-6, "phase fit over the analysis window"),

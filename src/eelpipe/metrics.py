@@ -119,10 +119,10 @@ METRIC_UNITS: dict[str, tuple[str, str]] = {
     "efficiency": ("1", "Lighthill efficiency (1 + U/V)/2"),
     "traveling_index": ("1", "COD travelling index zeta of the midline motion"),
     "cod_energy_fraction": ("1", "energy fraction of the dominant COD mode"),
-    "lateral_com_freq_Hz": ("Hz", "dominant frequency of the lateral COM velocity (NaN when "
-                            "its oscillation is at the numerical noise floor)"),
-    "forward_com_freq_Hz": ("Hz", "dominant frequency of the forward COM velocity (NaN when "
-                            "its oscillation is at the numerical noise floor)"),
+    "lateral_com_freq_Hz": ("Hz", ("dominant frequency of the lateral COM velocity (NaN when "
+                                   "its oscillation is at the numerical noise floor)")),
+    "forward_com_freq_Hz": ("Hz", ("dominant frequency of the forward COM velocity (NaN when "
+                                   "its oscillation is at the numerical noise floor)")),
     "muscle_work_per_cycle_J": ("J", "muscle work per cycle (analysis window mean)"),
     "fluid_dissipation_per_cycle_J": ("J", "energy dissipated into the water per cycle"),
     "damping_per_cycle_J": ("J", "energy dissipated by body viscosity per cycle"),
