@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import lapack
+from scipy.linalg import lapack, lu_factor, lu_solve
 
 from . import muscle as mus
 from .body import Body, make_body
 from .fluid import taylor_force
 from .params import ModelParams
+from .radau import A_INV, A
 
 Array = NDArray[np.float64]
 
@@ -228,6 +229,37 @@ class Chain:
         Mm[2:, 2:] = blk
         return Mm
 
+    def _muscle_lengths(self, psi_act: Array) -> Array:
+        """Muscle lengths L_m (mm), left then right, at the active joints (§3.3, Eqs. 7-8);
+        ``psi_act`` (..., n_act) -> (..., 2 n_act)."""
+        ps = 0.5 * psi_act
+        c2, s2 = np.cos(ps), np.sin(ps)
+        tws = self.two_w_h[self._j0:] * s2
+        base = c2 - 1.0
+        return self._Lm0 * (1.0 + np.concatenate([base + tws, base - tws], axis=-1))
+
+    def _moments(self, fL: Array, fR: Array, psi: Array, psid: Array,
+                 ) -> tuple[Array, Array, Array]:
+        """Muscle, damping and total joint moments (§1.3), any leading shape."""
+        h = self.h
+        if self.exact:
+            c2f, s2f = np.cos(0.5 * psi), np.sin(0.5 * psi)
+            tw = self.two_w_h
+            dR = c2f - 1.0 - tw * s2f
+            dL = c2f - 1.0 + tw * s2f
+            dRd = -0.5 * psid * (s2f + tw * c2f)
+            dLd = -0.5 * psid * (s2f - tw * c2f)
+            LR = self.w * c2f + 0.5 * h * s2f
+            LL = self.w * c2f - 0.5 * h * s2f
+            M_mus = fL * LL - fR * LR
+            M_damp = self.gam * (dLd * LL - dRd * LR)
+            Mj = M_mus + self.k * (dL * LL - dR * LR) + M_damp
+        else:   # study Eq. 11
+            M_mus = (fL - fR) * self.w - 0.25 * h * (fL + fR) * psi
+            M_damp = self._damp_h * psid
+            Mj = M_mus + self._EI_h * psi + M_damp
+        return M_mus, M_damp, Mj
+
     def rhs(self, t: float, y: Array) -> Array:
         """dy/dt (§1.5 reduced equations, §1.3 joint moments, §3 muscles, §2 water).
 
@@ -256,10 +288,7 @@ class Chain:
         n = self.n_act
         cA = self._cA2
         if self.hill:
-            c2, s2 = np.cos(0.5 * psi[j0:]), np.sin(0.5 * psi[j0:])
-            tw = self.two_w_h[j0:]
-            base = c2 - 1.0
-            Lm = self._Lm0 * (1.0 + np.concatenate([base + tw * s2, base - tw * s2]))  # L, R
+            Lm = self._muscle_lengths(psi[j0:])                 # L then R (Eqs. 7-8)
             lc = y[self.i_lc:self.i_en]
             hl = mus.hill(Lm, lc, caf, p)
             P, vc = hl["P"], hl["vc"]
@@ -270,22 +299,7 @@ class Chain:
         fR = self._fR
         fL[j0:] = f_act[:n]
         fR[j0:] = f_act[n:]
-        if self.exact:
-            c2f, s2f = np.cos(0.5 * psi), np.sin(0.5 * psi)
-            tw = self.two_w_h
-            dR = c2f - 1.0 - tw * s2f
-            dL = c2f - 1.0 + tw * s2f
-            dRd = -0.5 * psid * (s2f + tw * c2f)
-            dLd = -0.5 * psid * (s2f - tw * c2f)
-            LR = self.w * c2f + 0.5 * h * s2f
-            LL = self.w * c2f - 0.5 * h * s2f
-            M_mus = fL * LL - fR * LR
-            M_damp = self.gam * (dLd * LL - dRd * LR)
-            Mj = M_mus + self.k * (dL * LL - dR * LR) + M_damp
-        else:   # study Eq. 11
-            M_mus = (fL - fR) * self.w - 0.25 * h * (fL + fR) * psi
-            M_damp = self._damp_h * psid
-            Mj = M_mus + self._EI_h * psi + M_damp
+        M_mus, M_damp, Mj = self._moments(fL, fR, psi, psid)
         dM = np.empty(N)
         dM[0] = Mj[0]
         np.subtract(Mj[1:], Mj[:-1], out=dM[1:-1])
@@ -364,11 +378,7 @@ class Chain:
         caf = np.broadcast_to(self.calcium.caf_value(t), (k, 2 * self.n_act))
         n = self.n_act
         if self.hill:
-            ps = 0.5 * psi[:, j0:]
-            c2, s2 = np.cos(ps), np.sin(ps)
-            tws = self.two_w_h[j0:] * s2
-            base = c2 - 1.0
-            Lm = self._Lm0 * (1.0 + np.concatenate([base + tws, base - tws], axis=1))  # Eq. 7-8
+            Lm = self._muscle_lengths(psi[:, j0:])              # L then R (Eqs. 7-8)
             lc = Y[:, self.i_lc:self.i_en]
             hl = mus.hill(Lm, lc, caf, p)
             P, vc = hl["P"], hl["vc"]
@@ -379,22 +389,7 @@ class Chain:
         fR = np.zeros((k, N - 1))
         fL[:, j0:] = f_act[:, :n]
         fR[:, j0:] = f_act[:, n:]
-        if self.exact:
-            c2f, s2f = np.cos(0.5 * psi), np.sin(0.5 * psi)
-            tw = self.two_w_h
-            dR = c2f - 1.0 - tw * s2f
-            dL = c2f - 1.0 + tw * s2f
-            dRd = -0.5 * psid * (s2f + tw * c2f)
-            dLd = -0.5 * psid * (s2f - tw * c2f)
-            LR = self.w * c2f + 0.5 * h * s2f
-            LL = self.w * c2f - 0.5 * h * s2f
-            M_mus = fL * LL - fR * LR
-            M_damp = self.gam * (dLd * LL - dRd * LR)
-            Mj = M_mus + self.k * (dL * LL - dR * LR) + M_damp
-        else:   # study Eq. 11
-            M_mus = (fL - fR) * self.w - 0.25 * h * (fL + fR) * psi
-            M_damp = self._damp_h * psid
-            Mj = M_mus + self._EI_h * psi + M_damp
+        M_mus, M_damp, Mj = self._moments(fL, fR, psi, psid)
         dM = np.empty((k, N))
         dM[:, 0] = Mj[:, 0]
         np.subtract(Mj[:, 1:], Mj[:, :-1], out=dM[:, 1:-1])
@@ -575,7 +570,11 @@ class Chain:
         angle derivatives. A simplified Newton iteration only needs an approximate Jacobian;
         accuracy is controlled by the error estimate.
         """
-        _N, nq = self.N, self.nq
+        return self._jac_and_MD(t, y)[0]
+
+    def _jac_and_MD(self, t: float, y: Array) -> tuple[Array, Array]:
+        """:meth:`jac` and M(q)^-1 D^T (nq, N-1), which :class:`StageNewton` keeps."""
+        nq = self.nq
         q, qd = y[:nq], y[nq:2 * nq]
         phi, om = q[2:], qd[2:]
         d = self.joint_derivatives(t, y)
@@ -596,7 +595,7 @@ class Chain:
             dv_dpsi = d["dvc_dpsi"][0]
             Jm[cols, 2 + jidx] = -dv_dpsi                       # psi_j = phi_{j+1} - phi_j
             Jm[cols, 3 + jidx] = dv_dpsi
-        return Jm
+        return Jm, MD
 
     def inverse_mass(self, phi: Array, t: float = float("nan")) -> tuple[Array, Array]:
         """M(q)^-1 (nq, nq) and its angle columns M^-1[:, 2:] (Cholesky inverse)."""
@@ -668,8 +667,6 @@ class StructuredLU:
     """
 
     def __init__(self, W: Array, nq: int, i_lc: int, i_en: int) -> None:
-        from scipy.linalg import lu_factor
-
         self.nq, self.i_lc, self.i_en = nq, i_lc, i_en
         # row q reads a x_q - beta x_v = r_q (a = c, beta = 1 for c I - J; a = 1, beta = c for
         # BDF's I - c J)
@@ -687,8 +684,6 @@ class StructuredLU:
         self.lu = lu_factor(S, check_finite=False)
 
     def solve(self, r: Array) -> Array:
-        from scipy.linalg import lu_solve
-
         nq, i_lc, i_en = self.nq, self.i_lc, self.i_en
         r_q, r_v = r[:nq], r[nq:2 * nq]
         rhs = r_v + self.W_vv @ r_q
@@ -735,9 +730,8 @@ class StageNewton:
     def jac(self, t: float, y: Array) -> FrozenJacobian:
         ch = self.chain
         nq = ch.nq
-        dense = ch.jac(t, y)
-        Mphi, _ = ch.inverse_mass(y[2:nq], t)
-        return FrozenJacobian(dense, Mphi[:, 1:] - Mphi[:, :-1], dense[nq:2 * nq, nq:2 * nq])
+        dense, MD = ch._jac_and_MD(t, y)
+        return FrozenJacobian(dense, MD, dense[nq:2 * nq, nq:2 * nq])
 
     def error_lu(self, J: FrozenJacobian, c: float) -> StructuredLU:
         self.nlu += 1
@@ -750,10 +744,6 @@ class StageNewton:
 
 class _StageSystem:
     def __init__(self, ch: Chain, J: FrozenJacobian, h: float, t: Array, Y: Array) -> None:
-        from scipy.linalg import lu_factor
-
-        from .radau import A_INV, A
-
         nq, N = ch.nq, ch.N
         self.ch, self.J = ch, J
         Ah = A_INV / h                                            # (h A)^-1
@@ -786,8 +776,6 @@ class _StageSystem:
         return out
 
     def solve(self, R: Array) -> Array:
-        from scipy.linalg import lu_solve
-
         ch, J, Ah = self.ch, self.J, self.Ah
         nq = ch.nq
         R_q, R_v = R[:, :nq], R[:, nq:2 * nq]

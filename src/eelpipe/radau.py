@@ -141,11 +141,9 @@ class RadauIIA:
                  algebra: NewtonAlgebra, t0: float, y0: Array, t_bound: float,
                  rtol: float, atol: float | Array, newton_maxiter: int = 6,
                  max_step: float = np.inf, rebuild_rate: float = 0.2,
-                 abort_rate: float = 1.0, predictive_abort: bool = True,
-                 rebuild_first: bool = True) -> None:
+                 abort_rate: float = 1.0, predictive_abort: bool = True) -> None:
         self.fun, self.jac_fun, self.algebra = fun, jac, algebra
         self.rebuild_rate = rebuild_rate
-        self.rebuild_first = rebuild_first
         self.abort_rate, self.predictive_abort = abort_rate, predictive_abort
         self.t, self.y = float(t0), np.array(y0, dtype=float)
         self.t_bound = float(t_bound)
@@ -161,6 +159,7 @@ class RadauIIA:
         self.J = self._jac(self.t, self.y)
         self.current_jac = True
         self.system: Solves | None = None
+        self._h_system: float | None = None                  # step size ``system`` was built for
         self._lu_err: tuple[Any, float, Solves] | None = None
         self.sol: Dense | None = None
         self.status, self.message = "running", ""
@@ -200,8 +199,7 @@ class RadauIIA:
             if not np.all(np.isfinite(F)):
                 return False, k + 1, Z, np.inf
             rebuilt = False
-            if self.system is None or (self.algebra.per_iteration and k == 0
-                                       and self.rebuild_first):
+            if self.system is None or (self.algebra.per_iteration and k == 0):
                 self.system = self.algebra.stage_system(self.J, h, tt, Y)
                 rebuilt = True
             R = F - A_h @ Z
@@ -254,7 +252,7 @@ class RadauIIA:
             t_new = min(t + h_abs, self.t_bound)
             h = t_new - t
             h_abs = h
-            if h != getattr(self, "_h_system", None):
+            if h != self._h_system:
                 self.system = None
                 self._h_system = h
             Z0 = np.zeros((3, self.n)) if self.sol is None else self.sol(t + h * C).T - y
