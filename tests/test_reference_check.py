@@ -10,13 +10,12 @@ docs/model-choices.md). Only the baseline case is run here; no figure or sweep c
   0.05), the miss itself is pinned here (``STUDY_MISS``) so that a change that silently makes
   the fit worse *or* claims a better fit than the model has is noticed. Which targets are missed:
   see ``MISSED`` and docs/model-choices.md.
-* B3 (N = 100 vs N = 40 within 0.1 %) compares the two resolutions at the same fixed end time
-  ``B3_T_END_S`` (a full steady run at N = 100 costs several minutes), i.e. it checks the
-  resolution independence of the transient speed, not of the asymptotic one.
+* B3 (N = 100 vs N = 40 within 0.1 %) compares the steady speeds of the two resolutions (the
+  N = 100 steady run costs about 1.5x the N = 40 one).
 
 Result of the calibration (docs/model-choices.md): no candidate reaches B1, B4 (eta, V), B5 or
 B3; the defaults achieve U = 0.305 BL/s (-49 %), V_disp = 0.879 BL/s (-16 %), eta = 67.3 %
-(-11 points), zeta = 0.427 (-0.25), N = 100 vs 40: -1.9 % at 4 s. The missing physics is most
+(-11 points), zeta = 0.427 (-0.25), N = 100 vs 40: -0.83 % (steady speeds). The missing physics is most
 likely the reactive (added-mass) thrust that Taylor's resistive law leaves out.
 
 Runtime: about 1-2 min on one core (marked slow; still run in CI).
@@ -48,11 +47,11 @@ CI_TOLERANCES = {
 AIM = {"U_rel": 0.05, "eta_abs": 0.01, "zeta_abs": 0.05}
 #: targets the calibrated model does NOT reach (the honest part; see docs/model-choices.md)
 MISSED = ("B1", "B3", "B4", "B5")
-#: B3: the study's |U(N=100)/U(N=40) - 1| < 0.1 %; the model gives -1.9 % (both runs ending at
-#: B3_T_END_S = 4 s; U40 = 0.2307, U100 = 0.2262 BL/s), so CI checks the achieved 3 % bound
+#: B3: the study's |U(N=100)/U(N=40) - 1| < 0.1 %; the model gives -0.83 % at the steady state
+#: (U40 = 0.30463, U100 = 0.30210 BL/s; scripts/convergence_study.py resolution), so CI checks
+#: the achieved bound of 1.5 %
 B3_STUDY_REL = 1.0e-3
-B3_REL = 0.03
-B3_T_END_S = cal.B3_T_END_S
+B3_REL = 0.015
 
 
 @pytest.fixture(scope="module")
@@ -108,14 +107,13 @@ def test_B5_travelling_index(baseline):
 
 
 @pytest.mark.slow
-def test_B3_resolution_40_vs_100_links():
-    U = {}
-    for n in (40, 100):
-        p = ModelParams(n_links=n, avg_cycles=2)
-        res = simulate_case(p, t_end_s=B3_T_END_S)
-        assert res.status == "ok", res.message
-        U[n] = float(build_dataset(res)["speed_BL_per_s"].values)
-    rel = abs(U[100] / U[40] - 1)
+def test_B3_resolution_40_vs_100_links(baseline):
+    """Steady speed at N = 100 (same defaults, properties re-sampled) against the N = 40 fixture."""
+    _, m40 = baseline
+    res = simulate_case(ModelParams(n_links=100))
+    assert res.status == "ok", res.message
+    u100 = float(build_dataset(res)["speed_BL_per_s"].values)
+    rel = abs(u100 / m40["U"] - 1)
     assert rel < B3_REL
     assert (rel < B3_STUDY_REL) == ("B3" not in MISSED)
 

@@ -120,14 +120,15 @@ def test_buckling_case_is_recorded_not_crashed(tmp_path, rule, needle):
 
 @pytest.mark.slow
 def test_speed_converges_in_solver_tolerance():
-    """The default rtol (1e-3) gives the same COM displacement as rtol 1e-5 within 0.1 %."""
+    """The default tolerances (rtol 1e-3, the atol floors of integrate.absolute_tolerances) give
+    the same COM displacement as rtol 1e-5 with 100x smaller atol, within 0.1 %."""
     out = {}
-    for rtol in (1e-3, 1e-5):
-        res = simulate_case(ModelParams(rtol=rtol, t_min_s=0.0, min_cycles=1), t_end_s=2.0)
+    for key, kw in (("default", {}), ("tight", {"rtol": 1e-5, "atol_scale": 1e-2})):
+        res = simulate_case(ModelParams(t_min_s=0.0, min_cycles=1, **kw), t_end_s=2.0)
         ch = res.chain
         x, y = ch.com(res.y_cycle[:, :ch.nq])
-        out[rtol] = np.hypot(x[-1] - x[0], y[-1] - y[0])
-    assert out[1e-3] == pytest.approx(out[1e-5], rel=1e-3)
+        out[key] = np.hypot(x[-1] - x[0], y[-1] - y[0])
+    assert out["default"] == pytest.approx(out["tight"], rel=1e-3)
 
 
 @pytest.mark.parametrize("kw", [{}, {"muscle_model": "caf_only", "moment": "exact"}])

@@ -58,14 +58,32 @@ class SimResult:
     stats: dict[str, float] = field(default_factory=dict)
 
 
+#: component-wise absolute tolerances (§4.2), before ``atol_scale``
+ATOL_POSITION_M_RAD = 1e-9          # x, y (m) and link angles phi (rad)
+ATOL_VELOCITY_M_S = 5e-5            # velocity of the first link's centre (m/s)
+ATOL_ANGULAR_VELOCITY_RAD_S = 5e-4  # link angular velocities (rad/s)
+ATOL_CE_LENGTH_MM = 1e-6            # Hill CE lengths l_c (mm)
+ATOL_ENERGY_J = 1e-9                # energy quadratures (J)
+
+
 def absolute_tolerances(chain: Chain, scale: float = 1.0) -> Array:
-    """Component-wise atol (§4.2): 1e-9 m / rad, 1e-7 m/s / rad/s, 1e-6 mm for l_c, 1e-9 J."""
+    """Component-wise atol (§4.2), shape (n_state,), all times ``scale``: 1e-9 m / rad for
+    positions and angles, 5e-5 m/s for the first link centre's velocity, 5e-4 rad/s for the
+    link angular velocities, 1e-6 mm for l_c, 1e-9 J for the energy quadratures.
+
+    The velocity floors are small against the velocities' amplitudes but not against their zero
+    crossings: with a 1e-7 floor (MODEL_VERSION <= 3) the passive head links' angular
+    velocities, which cross zero twice a cycle, set the step size. The present floors take
+    about 40 % fewer steps and move the steady speed by < 1e-3 relative at 0.5-5 Hz
+    (docs/model-choices.md §4, item 6).
+    """
     atol = np.empty(chain.n_state)
     nq = chain.nq
-    atol[:nq] = 1e-9
-    atol[nq:2 * nq] = 1e-7
-    atol[chain.i_lc:chain.i_en] = 1e-6
-    atol[chain.i_en:] = 1e-9
+    atol[:nq] = ATOL_POSITION_M_RAD
+    atol[nq:nq + 2] = ATOL_VELOCITY_M_S
+    atol[nq + 2:2 * nq] = ATOL_ANGULAR_VELOCITY_RAD_S
+    atol[chain.i_lc:chain.i_en] = ATOL_CE_LENGTH_MM
+    atol[chain.i_en:] = ATOL_ENERGY_J
     return atol * scale
 
 
