@@ -74,8 +74,8 @@ def absolute_tolerances(chain: Chain, scale: float = 1.0) -> Array:
     The velocity floors are small against the velocities' amplitudes but not against their zero
     crossings: with a 1e-7 floor (MODEL_VERSION <= 3) the passive head links' angular
     velocities, which cross zero twice a cycle, set the step size. The present floors take
-    about 40 % fewer steps and move the steady speed by < 1e-3 relative at 0.5-5 Hz
-    (docs/model-choices.md §4, item 6).
+    about a third fewer steps and move the steady speed by at most 1.5e-3 relative (7e-5 BL/s)
+    against a tight reference at 0.5-5 Hz (docs/model-choices.md §4, item 6).
     """
     atol = np.empty(chain.n_state)
     nq = chain.nq
