@@ -9,8 +9,8 @@ results are quoted in docs/model-choices.md (§4, items 3 and 6).
     python scripts/convergence_study.py resolution --n-links 40 55 70 100
     python scripts/convergence_study.py sample results/tables/cases.csv --n 16
 
-``sample`` reruns a seeded random sample of the ``ok`` rows of a ``cases.csv`` written by an
-earlier sweep (for instance by an older MODEL_VERSION) with the current code, and compares the
+``sample`` reruns a seeded random sample of the ``ok`` and ``buckled`` rows of a ``cases.csv``
+written by an earlier sweep (for instance by an older MODEL_VERSION) with the current code, and compares the
 steps and U row by row (the reference is the old row).
 
 ``tolerance`` runs every case with (a) the default tolerances, (b) the velocity atol floors of
@@ -66,20 +66,24 @@ def run(case: str, label: str, floors: dict[str, float] | None = None, **kw) -> 
     return row
 
 
-def sample(cases_csv: str, n: int, seed: int) -> None:
+def sample(cases_csv: str, n_ok: int, n_buckled: int, seed: int) -> None:
     with open(cases_csv, newline="") as fh:
-        old = [r for r in csv.DictReader(fh) if r["status"] == "ok"]
-    picked = random.Random(seed).sample(old, min(n, len(old)))
-    print("case                                  steps old -> new   t_end old / new s   "
-          "U old -> new (BL/s)   new/old - 1")
+        old = list(csv.DictReader(fh))
+    rng = random.Random(seed)
+    ok = [r for r in old if r["status"] == "ok"]
+    buckled = [r for r in old if r["status"] == "buckled"]
+    picked = rng.sample(ok, min(n_ok, len(ok))) + rng.sample(buckled, min(n_buckled, len(buckled)))
+    print("case                                  status old -> new  steps old -> new  "
+          "t_end old / new s   U old -> new (BL/s)   new/old - 1")
     for r in picked:
         kw = {"E_Pa": float(r["E_Pa"]), "D": float(r["D"]), "freq_Hz": float(r["freq_Hz"]),
               "mu_b_Pa_s": float(r["mu_Pa_s"]), "n_links": int(r["n_links"]),
               "fluid": r["fluid"] == "True"}
         res = integrate.simulate_case(ModelParams().replace(**kw))
         U = float(io.build_dataset(res).speed_BL_per_s)
-        U0 = float(r["speed_BL_per_s"])
-        print(f"{r['case_id']:<37} {int(float(r['n_steps'])):>6} -> {int(res.stats['n_steps']):<6} "
+        U0 = float(r["speed_BL_per_s"] or "nan")
+        print(f"{r['case_id']:<37} {r['status']:>8} -> {res.status:<8} "
+              f"{int(float(r['n_steps'])):>6} -> {int(res.stats['n_steps']):<6} "
               f"{float(r['t_end_s']):>7.2f} / {res.stats['t_end_s']:<7.2f} "
               f"{U0:.5f} -> {U:.5f}   {U / U0 - 1:+.1e}", flush=True)
 
@@ -93,12 +97,13 @@ def main() -> None:
     r.add_argument("--n-links", nargs="*", type=int, default=[40, 55, 70, 100])
     sm = sub.add_parser("sample")
     sm.add_argument("cases_csv")
-    sm.add_argument("--n", type=int, default=16)
+    sm.add_argument("--n", type=int, default=16, help="ok cases to rerun")
+    sm.add_argument("--n-buckled", type=int, default=6, help="buckled cases to rerun")
     sm.add_argument("--seed", type=int, default=20261213)
     args = ap.parse_args()
     rows = []
     if args.what == "sample":
-        return sample(args.cases_csv, args.n, args.seed)
+        return sample(args.cases_csv, args.n, args.n_buckled, args.seed)
     if args.what == "tolerance":
         for case in args.cases:
             ref = run(case, "tight", rtol=1e-5, atol_scale=1e-2)
