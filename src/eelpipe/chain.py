@@ -243,14 +243,7 @@ class Chain:
         """Muscle, damping and total joint moments (§1.3), any leading shape."""
         h = self.h
         if self.exact:
-            c2f, s2f = np.cos(0.5 * psi), np.sin(0.5 * psi)
-            tw = self.two_w_h
-            dR = c2f - 1.0 - tw * s2f
-            dL = c2f - 1.0 + tw * s2f
-            dRd = -0.5 * psid * (s2f + tw * c2f)
-            dLd = -0.5 * psid * (s2f - tw * c2f)
-            LR = self.w * c2f + 0.5 * h * s2f
-            LL = self.w * c2f - 0.5 * h * s2f
+            dR, dL, dRd, dLd, LR, LL = self.strains(psi, psid)
             M_mus = fL * LL - fR * LR
             M_damp = self.gam * (dLd * LL - dRd * LR)
             Mj = M_mus + self.k * (dL * LL - dR * LR) + M_damp
