@@ -72,7 +72,7 @@ def test_static_bending_matches_closed_form():
 
 
 @pytest.mark.parametrize("muscle_model", ["hill", "caf_only"])
-@pytest.mark.parametrize("moment", ["linear", "exact"])
+@pytest.mark.parametrize("moment", ["linear", "exact", "continuum"])
 @pytest.mark.parametrize("fluid", [True, False])
 def test_fast_rhs_equals_reference(muscle_model, moment, fluid):
     p = ModelParams(muscle_model=muscle_model, moment=moment, fluid=fluid)
@@ -86,8 +86,9 @@ def test_fast_rhs_equals_reference(muscle_model, moment, fluid):
 
 
 @pytest.mark.parametrize("muscle_model", ["hill", "caf_only"])
-def test_structured_jacobian_keeps_the_stiff_blocks(muscle_model):
-    p = ModelParams(muscle_model=muscle_model, fluid=True, vn_eps_m_s=1e-3)
+@pytest.mark.parametrize("moment", ["linear", "continuum"])
+def test_structured_jacobian_keeps_the_stiff_blocks(muscle_model, moment):
+    p = ModelParams(muscle_model=muscle_model, fluid=True, vn_eps_m_s=1e-3, moment=moment)
     ch = Chain(p)
     y = _spun_state(ch)
     t = 0.37
@@ -109,6 +110,39 @@ def test_structured_jacobian_keeps_the_stiff_blocks(muscle_model):
         assert np.linalg.norm(A - F) <= tol * np.linalg.norm(F)
 
 
+def test_static_bending_continuum_moment_has_no_tension_softening():
+    """moment = continuum: the static joint angle is the h -> 0 limit psi = -h (fL - fR) w/(2kw^2)
+    (Eq. 11 without -(h^2/4)(fL + fR)), even at a drive that would fold the linear form's tail."""
+    p = ModelParams(fluid=False, muscle_model="caf_only", D=0.01, sigma_ref_Pa=2e6,
+                    moment="continuum")
+    ch = Chain(p)
+    ch.calcium = _ConstantCaF(ch.n_act)
+    b = ch.body
+    fL = np.zeros(ch.N - 1)
+    fL[ch.active] = p.D * p.sigma_ref_Pa * ch.area_act
+    # the linear form's stability bound is crossed at the tail: K_eff < 0 there
+    assert np.min(2 * b.k * b.w**2 - b.h**2 * fL / 4) < 0
+    res = simulate_case(p.replace(t_min_s=0.0, min_cycles=1, rtol=1e-8), chain=ch, t_end_s=4.0)
+    assert res.status == "ok"
+    psi = np.diff(res.y[-1, 2:ch.nq])
+    expected = -b.h * fL * b.w / (2 * b.k * b.w**2)
+    np.testing.assert_allclose(psi, expected, rtol=1e-5, atol=1e-9)
+    np.testing.assert_allclose(ch.k_eff(fL, 0 * fL), ch.EI)      # no tension term
+
+
+def test_relative_force_scaling_is_sigma_per_E_times_E():
+    """force_scaling = relative: f = D (c E) a b chi; at the E where c E equals sigma_ref_Pa the
+    right-hand side is identical to the absolute reading, and it scales with E elsewhere."""
+    rel = ModelParams(force_scaling="relative", sigma_ref_per_E=20.0, sigma_ref_Pa=1.0)
+    ab = ModelParams(sigma_ref_Pa=2.0e6)
+    assert rel.sigma_ref_effective_Pa == pytest.approx(2.0e6)
+    y = _spun_state(Chain(ab))
+    np.testing.assert_array_equal(Chain(rel).rhs(0.3, y), Chain(ab).rhs(0.3, y))
+    soft = rel.replace(E_Pa=2.0e3)
+    assert Chain(soft).force_scale == pytest.approx(soft.D * 20.0 * 2.0e3)
+    assert Chain(ab.replace(E_Pa=2.0e3)).force_scale == pytest.approx(ab.D * 2.0e6)
+
+
 @pytest.mark.parametrize("c", [2.0e3, 1.5e3 + 700j])
 def test_structured_lu_solves_the_newton_matrix(c):
     ch = Chain(ModelParams())
@@ -125,7 +159,7 @@ def test_structured_lu_solves_the_newton_matrix(c):
 
 
 @pytest.mark.parametrize("muscle_model", ["hill", "caf_only"])
-@pytest.mark.parametrize("moment", ["linear", "exact"])
+@pytest.mark.parametrize("moment", ["linear", "exact", "continuum"])
 def test_batched_stage_rhs_equals_rhs(muscle_model, moment):
     ch = Chain(ModelParams(muscle_model=muscle_model, moment=moment))
     y = _spun_state(ch)

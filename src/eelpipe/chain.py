@@ -81,8 +81,12 @@ class Chain:
         self.i_lc = 2 * self.nq
         self.i_en = self.i_lc + self.n_lc
         self.n_state = self.i_en + 3
-        self.force_scale = p.D * p.sigma_ref_Pa                   # f = D sigma_ref a b chi (§3.4)
+        # f = D sigma_ref a b chi (§3.4); sigma_ref = c E with force_scaling = relative
+        self.force_scale = p.D * p.sigma_ref_effective_Pa
         self.exact = p.moment == "exact"
+        # Eq. 11's tension term -(h^2/4)(f_L + f_R) psi/h, written as tension_h (f_L + f_R) psi:
+        # h/4 for 'linear', 0 for 'continuum' (its h -> 0 limit, §7 A21)
+        self._tension_h = 0.25 * h if p.moment == "linear" else 0.0
         self.fluid = p.fluid
         self.radius = b.radius
         self.nfev = 0
@@ -193,7 +197,8 @@ class Chain:
             M_damp = self.gam * (dLd * LL - dRd * LR)
         else:
             # linear form (study Eq. 11): (fL - fR) w + [2kw^2 - h^2/4 (fL + fR)] psi/h + 2 gamma w^2 psid/h
-            M_mus = (fL - fR) * self.w - 0.25 * h * (fL + fR) * psi
+            # (continuum: without the h^2/4 tension term, §7 A21)
+            M_mus = (fL - fR) * self.w - self._tension_h * (fL + fR) * psi
             M_el = self.EI * psi / h
             M_damp = self.damp * psid / h
         return {"psi": psi, "psid": psid, "fL": fL, "fR": fR, "M_mus": M_mus, "M_el": M_el,
@@ -247,8 +252,8 @@ class Chain:
             M_mus = fL * LL - fR * LR
             M_damp = self.gam * (dLd * LL - dRd * LR)
             Mj = M_mus + self.k * (dL * LL - dR * LR) + M_damp
-        else:   # study Eq. 11
-            M_mus = (fL - fR) * self.w - 0.25 * h * (fL + fR) * psi
+        else:   # study Eq. 11 (continuum: tension_h = 0)
+            M_mus = (fL - fR) * self.w - self._tension_h * (fL + fR) * psi
             M_damp = self._damp_h * psid
             Mj = M_mus + self._EI_h * psi + M_damp
         return M_mus, M_damp, Mj
@@ -539,10 +544,11 @@ class Chain:
                               - (self.k * dDR_dpsi + dfR_dD * dDR_dpsi) * LR - GR * dLR)
             out["dM_dpsid"] = self.gam * (LL**2 + LR**2) / h
             dM_dfL, dM_dfR = LL, -LR
-        else:   # study Eq. 11
-            dM_dfL = self.w - 0.25 * h * psi
-            dM_dfR = -self.w - 0.25 * h * psi
-            out["dM_dpsi"] = (self.EI / h - 0.25 * h * (fL + fR)
+        else:   # study Eq. 11 (continuum: tension_h = 0)
+            th = self._tension_h
+            dM_dfL = self.w - th * psi
+            dM_dfR = -self.w - th * psi
+            out["dM_dpsi"] = (self.EI / h - th * (fL + fR)
                               + dM_dfL * dfL_dD * dDL_dpsi + dM_dfR * dfR_dD * dDR_dpsi)
             out["dM_dpsid"] = np.broadcast_to(self.damp / h, (k, N - 1))
         if self.hill:
@@ -638,9 +644,17 @@ class Chain:
 
     # ---- output helpers ---------------------------------------------------------------------
     def k_eff_min(self, q: Array, t: float, lc: Array) -> float:
-        """min over joints of K_eff = 2kw^2 - h^2/4 (f_L + f_R) (N m^2); <= 0 means buckling."""
+        """min over joints of K_eff = 2kw^2 - h^2/4 (f_L + f_R) (N m^2); <= 0 means buckling.
+
+        With ``moment = 'continuum'`` the tension term is absent and K_eff = 2kw^2 > 0."""
         jt = self.joint_terms(t, q, np.zeros_like(q), lc)
-        return float(np.min(self.EI - 0.25 * self.h**2 * (jt["fL"] + jt["fR"])))
+        return float(np.min(self.k_eff(jt["fL"], jt["fR"])))
+
+    def k_eff(self, fL: Array, fR: Array) -> Array:
+        """K_eff = 2kw^2 - h^2/4 (f_L + f_R) per joint (N m^2, §1.3) for forces (..., N-1);
+        2kw^2 with ``moment = 'continuum'`` (no tension term)."""
+        coef = 0.0 if self.p.moment == "continuum" else 0.25 * self.h**2
+        return self.EI - coef * (fL + fR)
 
 
 class StructuredLU:

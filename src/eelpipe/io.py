@@ -172,7 +172,7 @@ def build_case(res: Any) -> CaseData:
     psi = q[:, 3:] - q[:, 2:-1]
     jt = ch.joint_terms(tw, q, qd, Yw[:, ch.i_lc:ch.i_en])
     fL, fR, Mmus = jt["fL"], jt["fR"], jt["M_mus"]
-    keff = ch.EI[None, :] - 0.25 * ch.h**2 * (fL + fR)
+    keff = ch.k_eff(fL, fR)
     stimL = np.zeros(fL.shape, dtype=np.int8)
     stimR = np.zeros(fL.shape, dtype=np.int8)
     stimL[:, ch.active] = stimulus(tw[:, None], ch.lag_L[None, :], p)

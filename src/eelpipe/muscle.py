@@ -294,7 +294,3 @@ def initial_lc_mm(p: ModelParams) -> float:
     """Initial CE length: SE slack at rest, l_c = L_m0 - l_s0 (§3.3)."""
     return p.Lm0_mm - p.ls0_mm
 
-
-def muscle_force_N(chi: Array, area_m2: Array, p: ModelParams) -> Array:
-    """Force delivered to the chain f = D sigma_ref a b chi  (§3.4), in N."""
-    return p.D * p.sigma_ref_Pa * area_m2 * chi

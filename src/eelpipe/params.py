@@ -53,8 +53,10 @@ class ModelParams:
                       "'slice+rod' = adds m h^2/12 (model §1.1)", choices=("slice", "slice+rod"))
 
     # --- joints ---------------------------------------------------------------------------------
-    moment: str = _p("linear", "", "joint moment: 'linear' (study Eq. 11) or 'exact' "
-                     "(G_L L_L - G_R L_R) (model §1.3)", choices=("linear", "exact"))
+    moment: str = _p("linear", "", "joint moment: 'linear' (study Eq. 11), 'exact' "
+                     "(G_L L_L - G_R L_R) or 'continuum' (Eq. 11 without its O(h^2) tension "
+                     "term -(h^2/4)(f_L+f_R) psi/h, the h -> 0 limit; model §1.3, §7 A21)",
+                     choices=("linear", "exact", "continuum"))
 
     # --- muscle ---------------------------------------------------------------------------------
     muscle_model: str = _p("hill", "", "muscle force: 'hill' (CE-SE, chi = P/P0) or 'caf_only' "
@@ -64,6 +66,12 @@ class ModelParams:
                              "MPa), the largest grid value that does not buckle the tail at "
                              "E = 0.1 MPa, D = 0.01; option A would be P0 = 60.86 kPa",
                              minimum=0.0)
+    force_scaling: str = _p("absolute", "", "meaning of D (model §3.4, §7 A8): 'absolute' = "
+                            "f = D sigma_ref_Pa a b chi (sigma_ref a stress); 'relative' = "
+                            "sigma_ref = sigma_ref_per_E * E_Pa (D measured against the body's "
+                            "own stiffness)", choices=("absolute", "relative"))
+    sigma_ref_per_E: float = _p(20.0, "1", "c in sigma_ref = c E_Pa, used only with "
+                                "force_scaling = 'relative' (model §3.4 option C)", minimum=0.0)
     lambda_act_L: float = _p(1.45, "L", "activation wavelength in body lengths (model §3.1). "
                              "Calibrated on the baseline (docs/model-choices.md): 1.45 L, the "
                              "upper end of the searched range", minimum=0.0, exclusive_min=True)
@@ -186,6 +194,13 @@ class ModelParams:
     @property
     def period_s(self) -> float:
         return 1.0 / self.freq_Hz
+
+    @property
+    def sigma_ref_effective_Pa(self) -> float:
+        """The stress that D multiplies (Pa): ``sigma_ref_Pa`` or ``sigma_ref_per_E * E_Pa``."""
+        if self.force_scaling == "relative":
+            return self.sigma_ref_per_E * self.E_Pa
+        return self.sigma_ref_Pa
 
 
 def field_names() -> list[str]:

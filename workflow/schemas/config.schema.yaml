@@ -227,13 +227,20 @@ properties:
         description: "link rotary inertia J_i: 'slice' = rho*I*h only, 'slice+rod' = adds m h^2/12 (model §1.1); default 'slice+rod'"
         enum: ["slice", "slice+rod"]
       moment:
-        description: "joint moment: 'linear' (study Eq. 11) or 'exact' (G_L L_L - G_R L_R) (model §1.3); default 'linear'"
-        enum: ["linear", "exact"]
+        description: "joint moment: 'linear' (study Eq. 11), 'exact' (G_L L_L - G_R L_R) or 'continuum' (Eq. 11 without its O(h^2) tension term -(h^2/4)(f_L+f_R) psi/h, the h -> 0 limit; model §1.3, §7 A21); default 'linear'"
+        enum: ["linear", "exact", "continuum"]
       muscle_model:
         description: "muscle force: 'hill' (CE-SE, chi = P/P0) or 'caf_only' (chi = CaF) (model §3.3, §7 A9); default 'hill'"
         enum: ["hill", "caf_only"]
       sigma_ref_Pa:
         description: "stress for D = 1 (model §3.4). Calibrated on the baseline (docs/model-choices.md): 1.15 MPa, option B-like (D in MPa), the largest grid value that does not buckle the tail at E = 0.1 MPa, D = 0.01; option A would be P0 = 60.86 kPa [Pa]; default 1150000.0"
+        type: number
+        minimum: 0.0
+      force_scaling:
+        description: "meaning of D (model §3.4, §7 A8): 'absolute' = f = D sigma_ref_Pa a b chi (sigma_ref a stress); 'relative' = sigma_ref = sigma_ref_per_E * E_Pa (D measured against the body's own stiffness); default 'absolute'"
+        enum: ["absolute", "relative"]
+      sigma_ref_per_E:
+        description: "c in sigma_ref = c E_Pa, used only with force_scaling = 'relative' (model §3.4 option C); default 20.0"
         type: number
         minimum: 0.0
       lambda_act_L:

@@ -10,6 +10,7 @@ B1-B5). Reruns reuse ``runs.csv``. ``--quick`` runs a tiny 2-candidate version (
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -32,6 +33,12 @@ def add_parser(sub: Any) -> None:
                    help="tiny search (2 candidates, 2 s runs, no Hill / sensitivity / buckling)")
     p.add_argument("--skip-extras", action="store_true",
                    help="only the search (no sensitivity, reference check, buckling)")
+    p.add_argument("--round", type=int, choices=(1, 2), default=1, dest="round_",
+                   help="1 = round-1 search (baseline only); 2 = round-2 search (moment form, "
+                        "D scaling, C_D, C_T; baseline plus the sweep probes; "
+                        "eelpipe.calibrate_round2). Default 1")
+    p.add_argument("--workers", type=int, default=2,
+                   help="parallel simulations for --round 2 (default 2)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.set_defaults(func=run)
 
@@ -55,6 +62,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"  {msg}  (wall {time.perf_counter() - t0:.0f} s)", file=sys.stderr,
                   flush=True)
 
+    if args.round_ == 2:
+        return run_round2(args, out, log, t0)
     with threadpool_limits(limits=1, user_api="blas"):
         res = cal.search(out, quick=args.quick, log=log)
         cands, chosen, runner = res["candidates"], res["chosen"], res["runner"]
@@ -98,3 +107,39 @@ def cal_tolerances() -> dict[str, float]:
     from .. import calibrate as cal
 
     return dict(cal.AIM_TOLERANCES)
+
+
+def run_round2(args: argparse.Namespace, out: Path, log: Any, t0: float) -> int:
+    """``--round 2``: candidates_round2.csv, probes_round2.csv, chosen_round2.yaml."""
+    import yaml
+
+    from .. import calibrate as cal
+    from .. import calibrate_round2 as r2
+
+    res = r2.search(out, workers=args.workers, log=log, quick=args.quick)
+    cal.write_rows(sorted(res["candidates"], key=lambda c: (c["loss"] if math.isfinite(
+        c["loss"]) else 1e300)), r2.CAND_COLUMNS, out / "candidates_round2.csv")
+    cal.write_rows(res["probes"], r2.PROBE_COLUMNS, out / "probes_round2.csv")
+    chosen = res["chosen"]
+    doc: dict[str, Any] = {"round": 2, "quick": bool(args.quick),
+                           "n_simulations_cached": res["n_simulations"],
+                           "n_probe_survivors": len(res["survivors"]),
+                           "wall_time_s": round(time.perf_counter() - t0, 1)}
+    if chosen is None:
+        doc["chosen"] = None
+        doc["why"] = "no candidate survived the probes and the steady confirmation"
+    else:
+        doc["chosen"] = {f: chosen[f] for f in r2.CHOICE_FIELDS}
+        doc["wave_definition"] = ("displacement" if chosen["wave_def"] == "disp"
+                                  else "curvature")
+        doc["metrics"] = {k: float(chosen[k]) for k in ("U_used", "V_disp", "V_curv", "eta",
+                                                         "zeta", "loss")}
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "chosen_round2.yaml", "w") as fh:
+        fh.write("# eelpipe calibrate --round 2 (docs/model-choices.md §5)\n")
+        yaml.safe_dump(doc, fh, sort_keys=False)
+    print(f"eelpipe calibrate --round 2: {len(res['candidates'])} scored rows, "
+          f"{len(res['survivors'])} probe survivors; chosen "
+          f"{r2._short(chosen) if chosen else 'none'}; wrote {out}/candidates_round2.csv",
+          file=sys.stderr)
+    return 0
