@@ -47,8 +47,16 @@ from typing import Any
 
 import numpy as np
 
-from .calibrate import (BASELINE, CONFIRM, SCREEN, WAVE_DEFS, Protocol, eta_of, loss_of,
-                        simulate_metrics)
+from .calibrate import (
+    BASELINE,
+    CONFIRM,
+    SCREEN,
+    WAVE_DEFS,
+    Protocol,
+    eta_of,
+    loss_of,
+    simulate_metrics,
+)
 
 MOMENTS = ("linear", "continuum")
 GEOMETRIES = ("swapped", "literal")
@@ -274,7 +282,7 @@ def search(out_dir: Path, workers: int = 2, log: Callable[[str], None] = print,
             failed = [(E, D, f, r["status"]) for (E, D, f, _), r in zip(probes, rows, strict=True)
                       if r["status"] in FAILED or r["status"] == "error"]
             for (E, D, f, fig), r in zip(probes, rows, strict=True):
-                probe_rows.append({**{k: v for k, v in _changes(c, sc).items()},
+                probe_rows.append({**_changes(c, sc),
                                    "E_Pa": E, "D": D, "freq_Hz": f, "figures": fig,
                                    "status": r["status"], "U": r["U"],
                                    "k_eff_min_N_m2": r["k_eff_min_N_m2"],

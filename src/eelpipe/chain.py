@@ -246,7 +246,6 @@ class Chain:
     def _moments(self, fL: Array, fR: Array, psi: Array, psid: Array,
                  ) -> tuple[Array, Array, Array]:
         """Muscle, damping and total joint moments (§1.3), any leading shape."""
-        h = self.h
         if self.exact:
             dR, dL, dRd, dLd, LR, LL = self.strains(psi, psid)
             M_mus = fL * LL - fR * LR
