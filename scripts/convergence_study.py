@@ -7,6 +7,7 @@ results are quoted in docs/model-choices.md (§4, items 3 and 6).
     python scripts/convergence_study.py tolerance               # baseline, f = 0.5, 2, 5 Hz, ...
     python scripts/convergence_study.py tolerance --cases baseline
     python scripts/convergence_study.py resolution --n-links 40 55 70 100
+    python scripts/convergence_study.py resolution --n-links 20 40 100 --set inertia=slice
     python scripts/convergence_study.py sample results/tables/cases.csv --n 16
 
 ``sample`` reruns a seeded random sample of the ``ok`` and ``buckled`` rows of a ``cases.csv``
@@ -95,6 +96,8 @@ def main() -> None:
     t.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES))
     r = sub.add_parser("resolution")
     r.add_argument("--n-links", nargs="*", type=int, default=[40, 55, 70, 100])
+    r.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="a model parameter for every run (e.g. inertia=slice), repeatable")
     sm = sub.add_parser("sample")
     sm.add_argument("cases_csv")
     sm.add_argument("--n", type=int, default=16, help="ok cases to rerun")
@@ -109,8 +112,14 @@ def main() -> None:
             ref = run(case, "tight", rtol=1e-5, atol_scale=1e-2)
             rows += [ref, run(case, "default"), run(case, "old_floors", OLD_FLOORS)]
     else:
+        from eelpipe.params import coerce
+
+        extra = {}
+        for item in args.set:
+            name, _, text = item.partition("=")
+            extra[name] = coerce(name, text)
         for n in sorted(args.n_links):
-            rows.append(run("baseline", f"N={n}", n_links=n))
+            rows.append(run("baseline", f"N={n}", n_links=n, **extra))
     print("\ncase        run          steps   wall s   U (BL/s)    U / U_ref - 1")
     for row in rows:
         if args.what == "tolerance":

@@ -135,3 +135,37 @@ def test_calibrate_quick_writes_outputs(tmp_path):
         chosen = yaml.safe_load(fh)
     assert set(cal.CHOICE_FIELDS) <= set(chosen["chosen"])
     assert (tmp_path / "reference_check.csv").exists()
+
+
+def test_calibrate_round2_quick_writes_outputs(tmp_path):
+    """`eelpipe calibrate --round 2 --quick`: screen, probes and confirmation run end to end,
+    every probe row names its case, and a candidate with a failed probe cannot be chosen."""
+    import csv
+
+    import yaml
+
+    from eelpipe import calibrate_round2 as r2
+    from eelpipe.cli import main
+
+    assert main(["calibrate", "--round", "2", "--quick", "--quiet", "--workers", "1",
+                 "--out-dir", str(tmp_path)]) == 0
+    with open(tmp_path / "probes_round2.csv", newline="") as fh:
+        probes = list(csv.DictReader(fh))
+    assert len(probes) == 2 * 2 * 2            # 2 settings x 2 scalings of D x 2 probes
+    assert {(float(r["E_Pa"]), float(r["D"]), float(r["freq_Hz"])) for r in probes} == {
+        p[:3] for p in (r2.PROBES[0], r2.PROBES[-1])}
+    with open(tmp_path / "candidates_round2.csv", newline="") as fh:
+        cands = list(csv.DictReader(fh))
+    for c in cands:
+        if c["stage"] == "R3-probes" and c["n_probe_failed"] not in ("", "0"):
+            assert c["loss"] == "inf"
+    with open(tmp_path / "chosen_round2.yaml") as fh:
+        doc = yaml.safe_load(fh)
+    assert doc["round"] == 2 and doc["quick"] is True
+    if doc["chosen"] is not None:
+        assert set(r2.CHOICE_FIELDS) == set(doc["chosen"])
+    # a rerun computes nothing new (everything is cached in runs_round2.csv)
+    n_rows = sum(1 for _ in open(tmp_path / "runs_round2.csv"))
+    assert main(["calibrate", "--round", "2", "--quick", "--quiet", "--workers", "1",
+                 "--out-dir", str(tmp_path)]) == 0
+    assert sum(1 for _ in open(tmp_path / "runs_round2.csv")) == n_rows

@@ -113,7 +113,8 @@ def dominant_frequency(signal: Array, dt_s: float) -> float:
 METRIC_UNITS: dict[str, tuple[str, str]] = {
     "speed_BL_per_s": ("L s-1", "mean asymptotic forward speed"),
     "speed_m_per_s": ("m s-1", "mean asymptotic forward speed"),
-    "wave_speed_BL_per_s": ("L s-1", "body-wave speed used in the efficiency (displacement wave)"),
+    "wave_speed_BL_per_s": ("L s-1", "body-wave speed used in the efficiency "
+                                     "(param wave_speed_definition)"),
     "wave_speed_disp_BL_per_s": ("L s-1", "lateral-displacement wave speed"),
     "wave_speed_curv_BL_per_s": ("L s-1", "curvature wave speed"),
     "efficiency": ("1", "Lighthill efficiency (1 + U/V)/2"),
@@ -156,6 +157,9 @@ def case_metrics(ds: Any) -> dict[str, float]:
     tw = t[:-1]
     V_disp = wave_speed(Yw, s_pt, tw, f, 0.2 * L, 0.9 * L)
     V_curv = wave_speed(ds["curvature"].values[:-1].T, ds["s_joint"].values, tw, f, 0.2 * L, 0.9 * L)
+    # the V of eta (model §4.4, §7 A16): the case's wave_speed_definition (older files: displacement)
+    curv = ds.attrs.get("param_wave_speed_definition", "displacement") == "curvature"
+    V = V_curv if curv else V_disp
     zeta, energy = cod.travelling_index(Yw[1:])   # head tip excluded (§5 step 1)
     vx, vy = ds["com_vx"].values, ds["com_vy"].values
     v_fwd = vx * e[0] + vy * e[1]
@@ -176,10 +180,10 @@ def case_metrics(ds: Any) -> dict[str, float]:
     out = {
         "speed_BL_per_s": U / L,
         "speed_m_per_s": U,
-        "wave_speed_BL_per_s": V_disp / L,
+        "wave_speed_BL_per_s": V / L,
         "wave_speed_disp_BL_per_s": V_disp / L,
         "wave_speed_curv_BL_per_s": V_curv / L,
-        "efficiency": lighthill_efficiency(U, V_disp),
+        "efficiency": lighthill_efficiency(U, V),
         "traveling_index": zeta,
         "cod_energy_fraction": float(energy[0]),
         "lateral_com_freq_Hz": _resolved_frequency(v_lat[:-1], dt, f * float(amp[-1])),

@@ -112,6 +112,14 @@ class ModelParams:
     vn_eps_m_s: float = _p(0.0, "m s-1", "regularisation |v_n| -> sqrt(v_n^2 + eps^2) (0 = literal)",
                            minimum=0.0)
 
+    # --- metrics --------------------------------------------------------------------------------
+    wave_speed_definition: str = _p("displacement", "", "which body wave 'V' is in the Lighthill "
+                                    "efficiency eta = (1 + U/V)/2 and in wave_speed_BL_per_s "
+                                    "(model §4.4, §7 A16): 'displacement' (lateral-displacement "
+                                    "wave) or 'curvature' (curvature wave); both speeds are "
+                                    "always stored. A metric choice, not dynamics",
+                                    choices=("displacement", "curvature"))
+
     # --- numerics -------------------------------------------------------------------------------
     solver: str = _p("radau", "", "integrator: 'radau' (eelpipe's Radau IIA stepper with batched "
                      "stages, the structured Jacobian and block-eliminated LUs: the fast path), "

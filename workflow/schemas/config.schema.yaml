@@ -348,6 +348,9 @@ properties:
         description: "regularisation |v_n| -> sqrt(v_n^2 + eps^2) (0 = literal) [m s-1]; default 0.0"
         type: number
         minimum: 0.0
+      wave_speed_definition:
+        description: "which body wave 'V' is in the Lighthill efficiency eta = (1 + U/V)/2 and in wave_speed_BL_per_s (model §4.4, §7 A16): 'displacement' (lateral-displacement wave) or 'curvature' (curvature wave); both speeds are always stored. A metric choice, not dynamics; default 'displacement'"
+        enum: ["displacement", "curvature"]
       solver:
         description: "integrator: 'radau' (eelpipe's Radau IIA stepper with batched stages, the structured Jacobian and block-eliminated LUs: the fast path), 'bdf' (scipy BDF with the same Jacobian), 'reference' (textbook solve_ivp Radau, dense finite-difference Jacobian); default 'radau'"
         enum: ["radau", "bdf", "reference"]
