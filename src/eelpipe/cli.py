@@ -1,6 +1,10 @@
-"""The ``eelpipe`` command line: a thin dispatcher over the subcommand modules in
-:mod:`eelpipe.commands` (each exposes ``add_parser(subparsers)`` and a ``run(args) -> int``
-set as the parser's ``func`` default). Imports of heavy libraries happen inside the commands.
+"""The ``eelpipe`` command line.
+
+A thin dispatcher over the subcommand modules in :mod:`eelpipe.commands` (each exposes
+``add_parser(subparsers)`` and a ``run(args) -> int`` set as the parser's ``func`` default).
+Imports of heavy libraries happen inside the commands. The help text is plain text: every
+command's description goes through :func:`eelpipe.commands.plain_text` (command modules may use
+their reStructuredText docstring as the description).
 
 Start-up is part of every sweep job, so it is kept small: ``eelpipe COMMAND ...`` imports only
 that command's module (``eelpipe``, ``eelpipe --help`` and unknown commands import them all),
@@ -23,6 +27,11 @@ import sys
 
 from . import __version__, commands
 
+DESCRIPTION = ("Simulate musculo-skeletal anguilliform (eel) swimming cases, collect their "
+               "metrics into tables, draw the figures of the study and check results against "
+               "golden tables.")
+EPILOG = "Run 'eelpipe COMMAND --help' for the options of one command."
+
 
 def _command_names() -> list[str]:
     return sorted(m.name for m in pkgutil.iter_modules(commands.__path__))
@@ -30,7 +39,8 @@ def _command_names() -> list[str]:
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     """The full parser, or (``only`` = a command name) one with just that subcommand."""
-    parser = argparse.ArgumentParser(prog="eelpipe", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="eelpipe", description=DESCRIPTION, epilog=EPILOG,
+                                     formatter_class=commands.HelpFormatter)
     parser.add_argument("--version", action="version", version=f"eelpipe {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in _command_names():
@@ -39,6 +49,9 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         module = importlib.import_module(f"{commands.__name__}.{name}")
         if hasattr(module, "add_parser"):
             module.add_parser(sub)
+    for subparser in sub.choices.values():   # plain-text descriptions, paragraphs kept
+        subparser.description = commands.plain_text(subparser.description)
+        subparser.formatter_class = commands.HelpFormatter
     return parser
 
 

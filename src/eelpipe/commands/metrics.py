@@ -12,7 +12,7 @@ from typing import Any
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("metrics", help="print the metrics of a case file as JSON",
                        description=__doc__)
-    p.add_argument("path", help="case file written by `eelpipe simulate`")
+    p.add_argument("path", help="case file written by eelpipe simulate")
     p.add_argument("--recompute", action="store_true",
                    help="recompute the metrics from the stored time series")
     p.set_defaults(func=run)

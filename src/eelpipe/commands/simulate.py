@@ -10,17 +10,31 @@ from typing import Any
 
 
 def add_parser(sub: Any) -> None:
+    from ..params import field_info
+
+    info = field_info()                  # the defaults shown are those of `eelpipe params`
+
+    def default(name: str) -> str:
+        value = info[name]["default"]
+        return f"(default: {value:g})" if isinstance(value, float) else f"(default: {value})"
+
     p = sub.add_parser("simulate", help="simulate one swimming case and write a netCDF file",
                        description=__doc__)
-    p.add_argument("--E-Pa", type=float, default=None, help="Young's modulus E (Pa), e.g. 1.0e5")
-    p.add_argument("--D", type=float, default=None, help="muscle actuation amplitude D (0..1)")
-    p.add_argument("--freq-Hz", type=float, default=None, help="activation frequency f (Hz)")
-    p.add_argument("--mu-Pa-s", type=float, default=None, help="body viscosity (Pa s), default 3000")
-    p.add_argument("--n-links", type=int, default=None, help="number of links N (default 40)")
+    p.add_argument("--E-Pa", type=float, default=None,
+                   help=f"Young's modulus E in Pa {default('E_Pa')}")
+    p.add_argument("--D", type=float, default=None,
+                   help=f"muscle actuation amplitude D, 0..1 {default('D')}")
+    p.add_argument("--freq-Hz", type=float, default=None,
+                   help=f"activation frequency f in Hz {default('freq_Hz')}")
+    p.add_argument("--mu-Pa-s", type=float, default=None,
+                   help=f"body viscosity in Pa s {default('mu_b_Pa_s')}")
+    p.add_argument("--n-links", type=int, default=None,
+                   help=f"number of links N {default('n_links')}")
     p.add_argument("--no-fluid", action="store_true", help="switch the water forces off")
-    p.add_argument("--solver", default=None, help="radau (default) | bdf | reference")
+    p.add_argument("--solver", default=None,
+                   help=f"{' | '.join(info['solver']['choices'])} {default('solver')}")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="any model parameter (see `eelpipe params`), repeatable")
+                   help="any model parameter (list: eelpipe params), repeatable")
     p.add_argument("--t-end-s", type=float, default=None,
                    help="fixed end time: no steady-state stop (for tests and benchmarks)")
     p.add_argument("--out", required=True, help="output netCDF path")
@@ -80,8 +94,21 @@ def run(args: argparse.Namespace) -> int:
         res = simulate_case(p, progress=progress, t_end_s=args.t_end_s)
         case = io.build_case(res)  # the Dataset's variables without importing xarray
     io.write_case(case, args.out)
-    summary = io.scalar_metrics(case)
-    print(f"eelpipe simulate: status {res.status} ({res.message}); U = "
-          f"{summary.get('speed_BL_per_s')} BL/s; wall {res.stats['wall_time_s']:.2f} s; "
-          f"wrote {args.out}", file=sys.stderr, flush=True)
+    line = status_line(res.status, res.message, io.scalar_metrics(case).get("speed_BL_per_s"),
+                       has_metrics=res.status in io.OK_STATUSES)
+    print(f"eelpipe simulate: {line}; wall {res.stats['wall_time_s']:.2f} s; wrote {args.out}",
+          file=sys.stderr, flush=True)
     return 0
+
+
+def status_line(status: str, message: str, speed_BL_per_s: float | None,
+                has_metrics: bool = True) -> str:
+    """``status ok (message); U = 0.211232 BL/s``; ``U = n/a (...)`` when there is no speed:
+    a status without metrics (a folded chain: ``buckled``) or no whole cycle to average."""
+    if speed_BL_per_s is not None:
+        speed = f"{speed_BL_per_s:.6g} BL/s"
+    elif not has_metrics:
+        speed = f"n/a (no metrics for status {status})"
+    else:
+        speed = "n/a (no whole activation cycle to average over)"
+    return f"status {status} ({message}); U = {speed}"
