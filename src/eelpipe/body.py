@@ -61,11 +61,6 @@ class Body:
     def total_mass(self) -> float:
         return float(self.mass.sum())
 
-    @property
-    def EI_joint(self) -> Array:
-        """Discrete bending stiffness 2 k w^2 (N m^2) — equals E*I_ellipse (§1.4)."""
-        return 2.0 * self.k * self.w**2
-
 
 def make_body(p: ModelParams) -> Body:
     """Build link and joint properties from the parameters (§1.1, §1.4)."""

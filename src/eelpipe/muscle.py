@@ -219,17 +219,6 @@ def smooth_pos(x: Array, eps: float) -> tuple[Array, Array]:
     return eps * np.logaddexp(0.0, z), 0.5 * (1.0 + np.tanh(0.5 * z))
 
 
-def hill_force_length(lc_mm: Array, p: ModelParams) -> Array:
-    """lambda(l_c) = max(0, 1 + lambda_2 (l_c - l_c0)^2)."""
-    return np.maximum(0.0, 1.0 + p.lambda2_per_mm2 * (lc_mm - p.lc0_mm) ** 2)
-
-
-def series_stress(Lm_mm: Array, lc_mm: Array, p: ModelParams) -> Array:
-    """SE stress P = mu_SE (L_m - l_c - l_s0)_+  in mN/mm^2 (the SE can only pull; the positive
-    part is C^1-smoothed over ``se_smooth_mm``)."""
-    return p.mu_SE_mN_mm3 * smooth_pos(Lm_mm - lc_mm - p.ls0_mm, p.se_smooth_mm)[0]
-
-
 def hill(Lm_mm: Array, lc_mm: Array, caf: Array, p: ModelParams, derivatives: bool = False,
          ) -> dict[str, Array]:
     """SE stress P (mN/mm^2) and CE velocity v_c (mm/s) of muscles (§3.3), with derivatives.

@@ -304,9 +304,6 @@ class Case:
             raise FigureInputError(f"case file {self.path} has no variable {name!r}")
         return np.asarray(self.ds[name].values, dtype=float)
 
-    def has(self, name: str) -> bool:
-        return name in self.ds.variables
-
 
 def read_cases(paths: Iterable[str | os.PathLike[str]]) -> list[Case]:
     import xarray as xr
@@ -382,9 +379,3 @@ def snapshot_indices(t: np.ndarray, freq_Hz: float, n_snapshots: int) -> np.ndar
     pick = np.floor(np.arange(n_snapshots) * idx.size / n_snapshots).astype(int)
     return idx[pick]
 
-
-def failed_case_note(cases: Sequence[Case]) -> str:
-    bad = [f"{c.case_id} (status {c.status})" for c in cases if not c.ok]
-    if not bad:
-        return ""
-    return f"{len(bad)} case{'s' if len(bad) != 1 else ''} skipped: " + "; ".join(bad)
