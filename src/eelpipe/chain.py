@@ -499,7 +499,7 @@ class Chain:
         ``dM_dpsi`` (k, N-1): d(joint moment)/d(psi) (springs and muscles);
         ``dMj_dlc`` (k, 2 n_act): d(moment at the muscle's joint)/d(l_c);
         ``dvc_dpsi``, ``dvc_dlc`` (k, 2 n_act): derivatives of the CE velocity (Hill only).
-        Joint-space derivatives: :meth:`jac` and :class:`StageSolver` scatter them.
+        Joint-space derivatives: :meth:`jac` and :class:`StageNewton` scatter them.
         """
         N, h, nq = self.N, self.h, self.nq
         p = self.p

@@ -1,17 +1,25 @@
 """Time integration of one case from rest to the quasi-steady state (docs/model.md §4).
 
-``simulate_case(p)`` steps a stiff implicit solver (scipy's Radau IIA, L-stable), samples the
-solution every ``dt_out_s`` through the solver's dense output, checks the cycle-averaged
-centre-of-mass speed at the end of every activation cycle and stops when it has converged
-(``steady_tol``) after ``t_min_s`` and ``min_cycles``, or at ``t_max_s``.
+``simulate_case(p)`` steps a stiff implicit solver, samples the solution every ``dt_out_s``
+through the solver's dense output, checks the cycle-averaged centre-of-mass speed at the end of
+every activation cycle and stops when it has converged (``steady_tol``) after ``t_min_s`` and
+``min_cycles``, or at ``t_max_s``.
+
+The solver is ``p.solver``: ``radau`` (default) is eelpipe's own Radau IIA stepper
+(:class:`eelpipe.radau.RadauIIA`, order 5, L-stable) with the three stage right-hand sides
+batched, the chain's structured Jacobian and block-eliminated LUs; its Newton algebra is
+:class:`eelpipe.chain.StageNewton` (``newton = 'stage'``) or the classical simplified Newton
+:class:`eelpipe.radau.TransformedNewton` (``newton = 'simplified'``). ``bdf`` is scipy's BDF
+with the same Jacobian and LUs.
 
 The muscle stimulus is discontinuous, but only the calcium kinetics see it; they are integrated
 exactly beforehand (:class:`eelpipe.muscle.CalciumTable`), so the mechanical right-hand side is
 C^1 in time and the solver needs no restarts.
 
 ``solver='reference'`` integrates the same right-hand side with a textbook
-``solve_ivp(method='Radau')`` call (dense finite-difference Jacobian) to the time the fast path
-would stop at, for side-by-side benchmarks.
+``solve_ivp(method='Radau')`` call (scipy's Radau IIA, dense finite-difference Jacobian) to
+``t_end_s`` (or ``t_max_s``), without the steady-state stop or the buckling checks, for
+side-by-side benchmarks.
 """
 
 from __future__ import annotations

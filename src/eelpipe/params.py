@@ -244,7 +244,8 @@ def coerce(name: str, text: str) -> Any:
 # ---- canonical case identifiers -------------------------------------------------------------------
 
 def fmt_num(x: float) -> str:
-    """Canonical short spelling of a number for file names: 100000.0 -> '1e+05', 0.01 -> '0.01'.
+    """Canonical short spelling of a number for file names: 100000.0 -> '100000', 1e6 -> '1e+06',
+    0.01 -> '0.01'.
 
     Uses 6 significant digits, so float noise (0.1 + 0.2) disappears.
     """
@@ -257,7 +258,7 @@ CASE_KEYS = ("E_Pa", "D", "freq_Hz", "mu_b_Pa_s", "n_links", "fluid")
 
 def case_id(E_Pa: float, D: float, freq_Hz: float, mu_b_Pa_s: float = 3.0e3,
             n_links: int = 40, fluid: bool = True) -> str:
-    """Readable canonical id, e.g. ``E1e+05_D0.01_f1_mu3000_N40_water``."""
+    """Readable canonical id, e.g. ``E100000_D0.01_f1_mu3000_N40_water``."""
     return (f"E{fmt_num(E_Pa)}_D{fmt_num(D)}_f{fmt_num(freq_Hz)}_mu{fmt_num(mu_b_Pa_s)}"
             f"_N{int(n_links)}_{'water' if fluid else 'dry'}")
 
