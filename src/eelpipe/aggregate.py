@@ -53,7 +53,8 @@ PARAM_COLUMNS = {
 
 #: run information copied from the global attributes (after the metrics). The case file's
 #: ``wall_time_s`` is left out on purpose: it differs between reruns, and the tables must be
-#: byte-identical for the same config (per-case timings are in benchmarks/simulate/*.tsv).
+#: byte-identical for the same config (per-case timings: the simulate rule's benchmark files,
+#: results/benchmarks/simulate/<case-id>.tsv).
 INFO_COLUMNS = ("status", "message", "nfev", "njev", "nlu", "n_steps", "t_end_s", "model_version")
 
 FLOAT_FORMAT = "%.10g"

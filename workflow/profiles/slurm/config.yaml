@@ -4,8 +4,10 @@
 #   export HDF5_USE_FILE_LOCKING=FALSE
 #   snakemake --workflow-profile workflow/profiles/slurm --configfile config/smoke.yaml
 #
-# Every job (including aggregate/figure jobs) is submitted with sbatch; Snakemake itself
-# stays on the machine where you start it and polls SLURM. Details: docs/cluster.md.
+# Only the simulate jobs are submitted with sbatch, grouped up to 4 per SLURM job (`groups`
+# below). The quick rules (all, aggregate, tables, figure_spec, the figures, animation) are
+# localrules: they run on the machine where you start Snakemake, which stays there and polls
+# SLURM. Details: docs/cluster.md.
 #
 # No account or partition here on purpose: they are site-specific. Add yours with
 #   --default-resources slurm_account=myproj slurm_partition=compute
