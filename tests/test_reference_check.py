@@ -165,7 +165,7 @@ def test_calibrate_round2_quick_writes_outputs(tmp_path):
     if doc["chosen"] is not None:
         assert set(r2.CHOICE_FIELDS) == set(doc["chosen"])
     # a rerun computes nothing new (everything is cached in runs_round2.csv)
-    n_rows = sum(1 for _ in open(tmp_path / "runs_round2.csv"))
+    n_rows = (tmp_path / "runs_round2.csv").read_text().count("\n")
     assert main(["calibrate", "--round", "2", "--quick", "--quiet", "--workers", "1",
                  "--out-dir", str(tmp_path)]) == 0
-    assert sum(1 for _ in open(tmp_path / "runs_round2.csv")) == n_rows
+    assert (tmp_path / "runs_round2.csv").read_text().count("\n") == n_rows

@@ -27,7 +27,8 @@ targets' own condition), N = 40, ``buckling_rule = fold``.
   ``diverged`` or ``timeout`` rejects the candidate (loss = inf).
 * stage **R4 confirm**: the :data:`N_CONFIRM` best probe-surviving candidates rerun on the
   baseline with the package's steady-state stop; the chosen candidate is the confirmed one with
-  the smallest loss.
+  the smallest loss (a tie between the two readings of D, which give the same baseline, goes
+  to ``absolute``, the reading of MODEL_VERSION <= 4).
 
 Cost (measured, 2 cores): see docs/model-choices.md §5. Every simulation is cached in
 ``runs_round2.csv`` (one row per distinct parameter set and protocol), so a rerun only computes
@@ -39,7 +40,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -213,6 +213,11 @@ def score(row: dict[str, Any], wave_def: str, use_extrap: bool) -> dict[str, Any
             "k_eff_min_N_m2": row["k_eff_min_N_m2"], "wall_s": row["wall_s"]}
 
 
+def _rank(c: dict[str, Any]) -> tuple[float, bool]:
+    """Order of candidates: loss, then the 'absolute' reading of D first (ties)."""
+    return (c["loss"], c["force_scaling"] != "absolute")
+
+
 def _setting_of(c: dict[str, Any]) -> tuple[Any, ...]:
     return tuple(c[f] for f in CHOICE_FIELDS if f not in ("force_scaling", "sigma_ref_per_E"))
 
@@ -295,7 +300,7 @@ def search(out_dir: Path, workers: int = 2, log: Callable[[str], None] = print,
             cands.append({**cand, "stage": "R3-probes",
                           "loss": cand["loss"] if not failed else math.inf})
     # R4: confirm the best survivors with the steady stop
-    conf_cands = sorted(survivors, key=lambda c: c["loss"])[:n_confirm]
+    conf_cands = sorted(survivors, key=_rank)[:n_confirm]
     r4 = run_many(cache, "R4-confirm", [(_changes(c), confirm) for c in conf_cands], workers, log)
     confirmed = []
     for c, r in zip(conf_cands, r4, strict=True):
@@ -304,9 +309,11 @@ def search(out_dir: Path, workers: int = 2, log: Callable[[str], None] = print,
         confirmed.append(s)
     cands += confirmed
     finite = [c for c in confirmed if np.isfinite(c["loss"])]
-    chosen = min(finite, key=lambda c: c["loss"]) if finite else None
+    # ties (the two readings of D give the same baseline) go to today's reading, 'absolute'
+    chosen = min(finite, key=_rank) if finite else None
     return {"candidates": cands, "probes": probe_rows, "chosen": chosen, "survivors": survivors,
-            "n_simulations": len(cache.rows)}
+            "n_simulations": len(cache.rows),
+            "simulation_core_s": float(np.nansum([r["wall_s"] for r in cache.rows.values()]))}
 
 
 CAND_COLUMNS = ("stage", "protocol", *CHOICE_FIELDS, "wave_def", "status", "U", "U_used",
@@ -315,6 +322,3 @@ CAND_COLUMNS = ("stage", "protocol", *CHOICE_FIELDS, "wave_def", "status", "U", 
 PROBE_COLUMNS = (*CHOICE_FIELDS, "E_Pa", "D", "freq_Hz", "figures", "status", "U",
                  "k_eff_min_N_m2", "t_end_s", "wall_s")
 
-
-def default_workers() -> int:
-    return max(1, min(2, os.cpu_count() or 1))

@@ -113,8 +113,8 @@ def dominant_frequency(signal: Array, dt_s: float) -> float:
 METRIC_UNITS: dict[str, tuple[str, str]] = {
     "speed_BL_per_s": ("L s-1", "mean asymptotic forward speed"),
     "speed_m_per_s": ("m s-1", "mean asymptotic forward speed"),
-    "wave_speed_BL_per_s": ("L s-1", "body-wave speed used in the efficiency "
-                                     "(param wave_speed_definition)"),
+    "wave_speed_BL_per_s": ("L s-1", ("body-wave speed used in the efficiency "
+                                      "(param wave_speed_definition)")),
     "wave_speed_disp_BL_per_s": ("L s-1", "lateral-displacement wave speed"),
     "wave_speed_curv_BL_per_s": ("L s-1", "curvature wave speed"),
     "efficiency": ("1", "Lighthill efficiency (1 + U/V)/2"),

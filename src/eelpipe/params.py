@@ -53,18 +53,18 @@ class ModelParams:
                       "'slice+rod' = adds m h^2/12 (model §1.1)", choices=("slice", "slice+rod"))
 
     # --- joints ---------------------------------------------------------------------------------
-    moment: str = _p("linear", "", "joint moment: 'linear' (study Eq. 11), 'exact' "
+    moment: str = _p("continuum", "", "joint moment: 'linear' (study Eq. 11), 'exact' "
                      "(G_L L_L - G_R L_R) or 'continuum' (Eq. 11 without its O(h^2) tension "
-                     "term -(h^2/4)(f_L+f_R) psi/h, the h -> 0 limit; model §1.3, §7 A21)",
+                     "term -(h^2/4)(f_L+f_R) psi/h, the h -> 0 limit; model §1.3, §7 A21). "
+                     "Calibration round 2 (docs/model-choices.md §5): 'continuum'",
                      choices=("linear", "exact", "continuum"))
 
     # --- muscle ---------------------------------------------------------------------------------
     muscle_model: str = _p("hill", "", "muscle force: 'hill' (CE-SE, chi = P/P0) or 'caf_only' "
                            "(chi = CaF) (model §3.3, §7 A9)", choices=("hill", "caf_only"))
-    sigma_ref_Pa: float = _p(1.15e6, "Pa", "stress for D = 1 (model §3.4). Calibrated on the "
-                             "baseline (docs/model-choices.md): 1.15 MPa, option B-like (D in "
-                             "MPa), the largest grid value that does not buckle the tail at "
-                             "E = 0.1 MPa, D = 0.01; option A would be P0 = 60.86 kPa",
+    sigma_ref_Pa: float = _p(2.0e6, "Pa", "stress for D = 1 (model §3.4). Calibration round 2 "
+                             "(docs/model-choices.md §5): 2 MPa, option B-like (D in units of "
+                             "2 MPa); option A would be P0 = 60.86 kPa",
                              minimum=0.0)
     force_scaling: str = _p("absolute", "", "meaning of D (model §3.4, §7 A8): 'absolute' = "
                             "f = D sigma_ref_Pa a b chi (sigma_ref a stress); 'relative' = "
@@ -72,9 +72,9 @@ class ModelParams:
                             "own stiffness)", choices=("absolute", "relative"))
     sigma_ref_per_E: float = _p(20.0, "1", "c in sigma_ref = c E_Pa, used only with "
                                 "force_scaling = 'relative' (model §3.4 option C)", minimum=0.0)
-    lambda_act_L: float = _p(1.45, "L", "activation wavelength in body lengths (model §3.1). "
-                             "Calibrated on the baseline (docs/model-choices.md): 1.45 L, the "
-                             "upper end of the searched range", minimum=0.0, exclusive_min=True)
+    lambda_act_L: float = _p(1.0, "L", "activation wavelength in body lengths (model §3.1). "
+                             "Calibration round 2 (docs/model-choices.md §5): 1.0 L, the lower "
+                             "end of the searched range", minimum=0.0, exclusive_min=True)
     duty: float = _p(0.36, "1", "stimulus duty cycle delta (model §3.1)", minimum=0.0,
                      maximum=1.0, exclusive_min=True)
     s_active_L: float = _p(0.1, "L", "muscles act on joints with s_j >= this (head passive)",
@@ -107,17 +107,25 @@ class ModelParams:
     fluid: bool = _p(True, "", "Taylor resistive water forces on/off (model §2)")
     rho_f_kg_m3: float = _p(1000.0, "kg m-3", "water density", minimum=0.0)
     mu_f_Pa_s: float = _p(1.0e-3, "Pa s", "water dynamic viscosity", minimum=0.0)
-    C_D: float = _p(1.0, "1", "Taylor normal form-drag coefficient", minimum=0.0)
-    C_T: float = _p(2.7, "1", "Taylor tangential coefficient", minimum=0.0)
+    C_D: float = _p(2.0, "1", "Taylor normal form-drag coefficient (model §2, §7 A22). Physical "
+                    "range 1-2: circular cylinder ~1.0-1.2 (the study's 1), ellipse of the "
+                    "body's section broadside ~1.5-1.6, thin flat plate broadside ~2.0. "
+                    "Calibration round 2 (docs/model-choices.md §5): 2.0", minimum=0.0)
+    C_T: float = _p(1.35, "1", "Taylor tangential coefficient (model §2, §7 A22). Range "
+                    "1.35-2.7: 2.7 as printed in the public codes; 1.35 = half of it, for the "
+                    "radius-vs-diameter doubt about Taylor's normalisation (a factor 2, not "
+                    "checked against Taylor 1952). Calibration round 2 "
+                    "(docs/model-choices.md §5): 1.35", minimum=0.0)
     vn_eps_m_s: float = _p(0.0, "m s-1", "regularisation |v_n| -> sqrt(v_n^2 + eps^2) (0 = literal)",
                            minimum=0.0)
 
     # --- metrics --------------------------------------------------------------------------------
-    wave_speed_definition: str = _p("displacement", "", "which body wave 'V' is in the Lighthill "
+    wave_speed_definition: str = _p("curvature", "", "which body wave 'V' is in the Lighthill "
                                     "efficiency eta = (1 + U/V)/2 and in wave_speed_BL_per_s "
                                     "(model §4.4, §7 A16): 'displacement' (lateral-displacement "
                                     "wave) or 'curvature' (curvature wave); both speeds are "
-                                    "always stored. A metric choice, not dynamics",
+                                    "always stored. A metric choice, not dynamics. Calibration "
+                                    "round 2 (docs/model-choices.md §5): 'curvature'",
                                     choices=("displacement", "curvature"))
 
     # --- numerics -------------------------------------------------------------------------------

@@ -227,13 +227,13 @@ properties:
         description: "link rotary inertia J_i: 'slice' = rho*I*h only, 'slice+rod' = adds m h^2/12 (model §1.1); default 'slice+rod'"
         enum: ["slice", "slice+rod"]
       moment:
-        description: "joint moment: 'linear' (study Eq. 11), 'exact' (G_L L_L - G_R L_R) or 'continuum' (Eq. 11 without its O(h^2) tension term -(h^2/4)(f_L+f_R) psi/h, the h -> 0 limit; model §1.3, §7 A21); default 'linear'"
+        description: "joint moment: 'linear' (study Eq. 11), 'exact' (G_L L_L - G_R L_R) or 'continuum' (Eq. 11 without its O(h^2) tension term -(h^2/4)(f_L+f_R) psi/h, the h -> 0 limit; model §1.3, §7 A21). Calibration round 2 (docs/model-choices.md §5): 'continuum'; default 'continuum'"
         enum: ["linear", "exact", "continuum"]
       muscle_model:
         description: "muscle force: 'hill' (CE-SE, chi = P/P0) or 'caf_only' (chi = CaF) (model §3.3, §7 A9); default 'hill'"
         enum: ["hill", "caf_only"]
       sigma_ref_Pa:
-        description: "stress for D = 1 (model §3.4). Calibrated on the baseline (docs/model-choices.md): 1.15 MPa, option B-like (D in MPa), the largest grid value that does not buckle the tail at E = 0.1 MPa, D = 0.01; option A would be P0 = 60.86 kPa [Pa]; default 1150000.0"
+        description: "stress for D = 1 (model §3.4). Calibration round 2 (docs/model-choices.md §5): 2 MPa, option B-like (D in units of 2 MPa); option A would be P0 = 60.86 kPa [Pa]; default 2000000.0"
         type: number
         minimum: 0.0
       force_scaling:
@@ -244,7 +244,7 @@ properties:
         type: number
         minimum: 0.0
       lambda_act_L:
-        description: "activation wavelength in body lengths (model §3.1). Calibrated on the baseline (docs/model-choices.md): 1.45 L, the upper end of the searched range [L]; default 1.45"
+        description: "activation wavelength in body lengths (model §3.1). Calibration round 2 (docs/model-choices.md §5): 1.0 L, the lower end of the searched range [L]; default 1.0"
         type: number
         exclusiveMinimum: 0.0
       duty:
@@ -337,11 +337,11 @@ properties:
         type: number
         minimum: 0.0
       C_D:
-        description: "Taylor normal form-drag coefficient; default 1.0"
+        description: "Taylor normal form-drag coefficient (model §2, §7 A22). Physical range 1-2: circular cylinder ~1.0-1.2 (the study's 1), ellipse of the body's section broadside ~1.5-1.6, thin flat plate broadside ~2.0. Calibration round 2 (docs/model-choices.md §5): 2.0; default 2.0"
         type: number
         minimum: 0.0
       C_T:
-        description: "Taylor tangential coefficient; default 2.7"
+        description: "Taylor tangential coefficient (model §2, §7 A22). Range 1.35-2.7: 2.7 as printed in the public codes; 1.35 = half of it, for the radius-vs-diameter doubt about Taylor's normalisation (a factor 2, not checked against Taylor 1952). Calibration round 2 (docs/model-choices.md §5): 1.35; default 1.35"
         type: number
         minimum: 0.0
       vn_eps_m_s:
@@ -349,7 +349,7 @@ properties:
         type: number
         minimum: 0.0
       wave_speed_definition:
-        description: "which body wave 'V' is in the Lighthill efficiency eta = (1 + U/V)/2 and in wave_speed_BL_per_s (model §4.4, §7 A16): 'displacement' (lateral-displacement wave) or 'curvature' (curvature wave); both speeds are always stored. A metric choice, not dynamics; default 'displacement'"
+        description: "which body wave 'V' is in the Lighthill efficiency eta = (1 + U/V)/2 and in wave_speed_BL_per_s (model §4.4, §7 A16): 'displacement' (lateral-displacement wave) or 'curvature' (curvature wave); both speeds are always stored. A metric choice, not dynamics. Calibration round 2 (docs/model-choices.md §5): 'curvature'; default 'curvature'"
         enum: ["displacement", "curvature"]
       solver:
         description: "integrator: 'radau' (eelpipe's Radau IIA stepper with batched stages, the structured Jacobian and block-eliminated LUs: the fast path), 'bdf' (scipy BDF with the same Jacobian), 'reference' (textbook solve_ivp Radau, dense finite-difference Jacobian); default 'radau'"

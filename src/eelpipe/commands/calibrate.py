@@ -124,6 +124,7 @@ def run_round2(args: argparse.Namespace, out: Path, log: Any, t0: float) -> int:
     doc: dict[str, Any] = {"round": 2, "quick": bool(args.quick),
                            "n_simulations_cached": res["n_simulations"],
                            "n_probe_survivors": len(res["survivors"]),
+                           "simulation_core_s_cached_runs": round(res["simulation_core_s"], 1),
                            "wall_time_s": round(time.perf_counter() - t0, 1)}
     if chosen is None:
         doc["chosen"] = None
