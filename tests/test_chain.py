@@ -54,7 +54,8 @@ class _ConstantCaF:
 
 
 def test_static_bending_matches_closed_form():
-    p = ModelParams(fluid=False, muscle_model="caf_only", D=0.01, sigma_ref_Pa=1e6)
+    p = ModelParams(fluid=False, muscle_model="caf_only", D=0.01, sigma_ref_Pa=1e6,
+                    moment="linear", s_active_end_L=1.0, active_edge="joint")
     ch = Chain(p)
     ch.calcium = _ConstantCaF(ch.n_act)
     res = simulate_case(p.replace(t_min_s=0.0, min_cycles=1, rtol=1e-8), chain=ch, t_end_s=4.0)
@@ -114,7 +115,7 @@ def test_static_bending_continuum_moment_has_no_tension_softening():
     """moment = continuum: the static joint angle is the h -> 0 limit psi = -h (fL - fR) w/(2kw^2)
     (Eq. 11 without -(h^2/4)(fL + fR)), even at a drive that would fold the linear form's tail."""
     p = ModelParams(fluid=False, muscle_model="caf_only", D=0.01, sigma_ref_Pa=2e6,
-                    moment="continuum")
+                    moment="continuum", s_active_end_L=1.0, active_edge="joint")
     ch = Chain(p)
     ch.calcium = _ConstantCaF(ch.n_act)
     b = ch.body

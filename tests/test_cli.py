@@ -64,10 +64,11 @@ def test_status_line():
 
 
 def test_simulate_reports_a_folded_case_without_none(tmp_path):
-    """A soft body with a large D folds within a fraction of a second (status buckled)."""
+    """A case that ends 'buckled' (here: a fold threshold of 0.05 rad, which a soft, strongly
+    driven body passes within a fraction of a second) reports n/a, not None."""
     out = tmp_path / "b.nc"
     r = subprocess.run([sys.executable, "-m", "eelpipe.cli", "simulate", "--E-Pa", "2.0e3",
-                        "--D", "0.18", "--freq-Hz", "1", "--set", "sigma_ref_Pa=1.15e6",
+                        "--D", "0.18", "--freq-Hz", "1", "--set", "psi_fold_rad=0.05",
                         "--t-end-s", "0.5", "--out", str(out)],
                        capture_output=True, text=True, check=False)
     assert r.returncode == 0, r.stderr

@@ -69,9 +69,20 @@ class Chain:
         self.damp = 2.0 * b.gamma * b.w**2                         # 2 gamma w^2
         self.two_w_h = 2.0 * b.w / h
         # muscles on joints with s_j >= s_a (small tolerance: the joint at exactly 0.1 L is active)
-        self.active = np.nonzero(b.s_joint >= p.s_active_L * p.length_m - 1e-9 * h)[0]
+        s_a, s_e = p.s_active_L * p.length_m, p.s_active_end_L * p.length_m
+        if p.active_edge == "cell":
+            # active fraction of each joint's cell [s_j - h/2, s_j + h/2] within [s_a, s_e]
+            lo = np.maximum(b.s_joint - 0.5 * h, s_a)
+            hi = np.minimum(b.s_joint + 0.5 * h, s_e)
+            frac = np.clip((hi - lo) / h, 0.0, 1.0)
+            frac[frac < 1e-9] = 0.0
+            self.active = np.nonzero(b.s_joint >= s_a - 0.5 * h)[0]
+            weight = frac[self.active]
+        else:
+            self.active = np.nonzero(b.s_joint >= s_a - 1e-9 * h)[0]
+            weight = (b.s_joint[self.active] <= s_e + 1e-9 * h).astype(float)
         self.n_act = self.active.size
-        self.area_act = b.area_joint[self.active]
+        self.area_act = b.area_joint[self.active] * weight
         lag = mus.stimulus_phase_lag(b.s_joint[self.active], p)
         self.lag_L = lag
         self.lag_R = lag + 0.5

@@ -77,8 +77,21 @@ class ModelParams:
                              "end of the searched range", minimum=0.0, exclusive_min=True)
     duty: float = _p(0.36, "1", "stimulus duty cycle delta (model §3.1)", minimum=0.0,
                      maximum=1.0, exclusive_min=True)
-    s_active_L: float = _p(0.1, "L", "muscles act on joints with s_j >= this (head passive)",
+    s_active_L: float = _p(0.1, "L", "muscles start here; the head before it is passive",
                            minimum=0.0, maximum=1.0)
+    s_active_end_L: float = _p(0.95, "L", "muscles act up to here; the tail tip beyond is "
+                               "passive (1 = muscles to the tip). Default 0.95 L, where the "
+                               "study's thickness profile turns into the linear tail taper: "
+                               "with muscles to the tip the preferred curvature grows like 1/a "
+                               "and the model does not converge in N (docs/model-choices.md "
+                               "§5.4)", minimum=0.0, maximum=1.0)
+    active_edge: str = _p("cell", "", "how the ends of the muscled span [s_active_L, "
+                          "s_active_end_L] are discretised: 'cell' = each joint's muscle is "
+                          "weighted by the active fraction of its cell [s_j - h/2, s_j + h/2] "
+                          "(a joint exactly at an end gets half; the ends sit where they are "
+                          "for every N); 'joint' = every joint inside the span carries a full "
+                          "muscle (MODEL_VERSION <= 4; the ends move by h/2 with N, an O(h) "
+                          "error; docs/model-choices.md §5.4)", choices=("cell", "joint"))
     k1_per_s: float = _p(9.6, "s-1", "calcium release rate k1 (model §3.2, set P1)", minimum=0.0)
     k2_per_s: float = _p(5.9, "s-1", "calcium re-uptake rate k2", minimum=0.0)
     k3_per_s: float = _p(65.0, "s-1", "calcium binding rate k3", minimum=0.0)
@@ -192,6 +205,9 @@ class ModelParams:
                 raise ParameterError(f"parameter {f.name!r} = {value!r} must be {rel} {lo}")
             if hi is not None and value > hi:
                 raise ParameterError(f"parameter {f.name!r} = {value!r} must be <= {hi}")
+        if self.s_active_end_L <= self.s_active_L:
+            raise ParameterError(f"parameter 's_active_end_L' = {self.s_active_end_L} must be > "
+                                 f"'s_active_L' = {self.s_active_L}")
         if self.t_max_s < self.t_min_s:
             raise ParameterError(f"parameter 't_max_s' = {self.t_max_s} must be >= "
                                  f"'t_min_s' = {self.t_min_s}")

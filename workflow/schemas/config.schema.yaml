@@ -253,10 +253,18 @@ properties:
         exclusiveMinimum: 0.0
         maximum: 1.0
       s_active_L:
-        description: "muscles act on joints with s_j >= this (head passive) [L]; default 0.1"
+        description: "muscles start here; the head before it is passive [L]; default 0.1"
         type: number
         minimum: 0.0
         maximum: 1.0
+      s_active_end_L:
+        description: "muscles act up to here; the tail tip beyond is passive (1 = muscles to the tip). Default 0.95 L, where the study's thickness profile turns into the linear tail taper: with muscles to the tip the preferred curvature grows like 1/a and the model does not converge in N (docs/model-choices.md §5.4) [L]; default 0.95"
+        type: number
+        minimum: 0.0
+        maximum: 1.0
+      active_edge:
+        description: "how the ends of the muscled span [s_active_L, s_active_end_L] are discretised: 'cell' = each joint's muscle is weighted by the active fraction of its cell [s_j - h/2, s_j + h/2] (a joint exactly at an end gets half; the ends sit where they are for every N); 'joint' = every joint inside the span carries a full muscle (MODEL_VERSION <= 4; the ends move by h/2 with N, an O(h) error; docs/model-choices.md §5.4); default 'cell'"
+        enum: ["cell", "joint"]
       k1_per_s:
         description: "calcium release rate k1 (model §3.2, set P1) [s-1]; default 9.6"
         type: number
