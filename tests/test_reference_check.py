@@ -5,20 +5,17 @@ docs/model-choices.md). Only the baseline case is run here; no figure or sweep c
 
 * B1 (U = 0.60 BL/s), B4 (V = 1.05 BL/s, eta = 78.6 %) and B5 (zeta = 0.672) are checked on one
   full run with the real steady-state stop, against the values the calibrated model really
-  achieves (``ACHIEVED``) within the tolerances of ``CI_TOLERANCES``. Where the model misses the
-  study's value by more than the issue's aim (U within 5 %, eta within 1 point, zeta within
-  0.05), the miss itself is pinned here (``STUDY_MISS``) so that a change that silently makes
-  the fit worse *or* claims a better fit than the model has is noticed. Which targets are missed:
-  see ``MISSED`` and docs/model-choices.md.
-* B3 (N = 100 vs N = 40 within 0.1 %) compares the steady speeds of the two resolutions (the
-  N = 100 steady run costs about 1.5x the N = 40 one).
+  achieves (``ACHIEVED``) within the tolerances of ``CI_TOLERANCES``, and against the study with
+  the issue's aims (``AIM``): a target the model meets must stay met, and a target it misses
+  (``MISSED``) is pinned as missed, so that a change that silently makes the fit worse *or*
+  claims a better fit than the model has is noticed.
+* B3 (N = 100 vs N = 40 within 0.1 %) compares the steady speeds of the two resolutions.
 
-Result of the calibration (docs/model-choices.md): no candidate reaches B1, B4 (eta, V), B5 or
-B3; the defaults achieve U = 0.305 BL/s (-49 %), V_disp = 0.879 BL/s (-16 %), eta = 67.3 %
-(-11 points), zeta = 0.427 (-0.25), N = 100 vs 40: -0.83 % (steady speeds). The missing physics is most
-likely the reactive (added-mass) thrust that Taylor's resistive law leaves out.
+Result of calibration round 2 (MODEL_VERSION 5, docs/model-choices.md §5): U = 0.5858 BL/s
+(-2.4 %), V = V_curv = 1.0024 BL/s (-4.5 %), eta = 79.2 % (+0.6 points), N = 100 vs 40:
+-0.03 % (steady speeds) -- B1, B3 and B4 are met; zeta = 0.561 (-0.11) misses B5.
 
-Runtime: about 1-2 min on one core (marked slow; still run in CI).
+Runtime: about 1 min on one core (marked slow; still run in CI).
 """
 
 import math
@@ -33,8 +30,9 @@ from eelpipe.params import ModelParams
 # ---- the ONE place where the CI tolerances are stated ----------------------------------------
 #: study targets (B1-B5)
 STUDY = {"U": 0.60, "V": 1.05, "eta": 0.786, "zeta": 0.672}
-#: what the calibrated defaults achieve at the baseline (steady run, results/calibration/chosen.yaml)
-ACHIEVED = {"U": 0.30458, "V_disp": 0.878595, "V_curv": 1.43866, "zeta": 0.426612}
+#: what the calibrated defaults achieve at the baseline (steady run; eelpipe calibrate --round 2,
+#: results/calibration/chosen_round2.yaml "final")
+ACHIEVED = {"U": 0.585832, "V_disp": 0.824660, "V_curv": 1.002419, "zeta": 0.560929}
 #: tolerances on the model's own values (numerical reproducibility across machines/libraries;
 #: the steady stop has steady_tol = 2e-3, so U is only defined to a few 1e-3)
 CI_TOLERANCES = {
@@ -44,14 +42,12 @@ CI_TOLERANCES = {
     "zeta_abs": 0.02,    # zeta within 0.02
 }
 #: the issue's aims against the study values
-AIM = {"U_rel": 0.05, "eta_abs": 0.01, "zeta_abs": 0.05}
+AIM = {"U_rel": 0.05, "V_rel": 0.05, "eta_abs": 0.01, "zeta_abs": 0.05}
 #: targets the calibrated model does NOT reach (the honest part; see docs/model-choices.md)
-MISSED = ("B1", "B3", "B4", "B5")
-#: B3: the study's |U(N=100)/U(N=40) - 1| < 0.1 %; the model gives -0.83 % at the steady state
-#: (U40 = 0.30463, U100 = 0.30210 BL/s; scripts/convergence_study.py resolution), so CI checks
-#: the achieved bound of 1.5 %
+MISSED = ("B5",)
+#: B3: the study's |U(N=100)/U(N=40) - 1| < 0.1 %; the model gives -0.03 % at the steady state
+#: (U40 = 0.58583, U100 = 0.58566 BL/s; scripts/convergence_study.py resolution)
 B3_STUDY_REL = 1.0e-3
-B3_REL = 0.015
 
 
 @pytest.fixture(scope="module")
@@ -92,9 +88,11 @@ def test_B4_wave_speed_and_efficiency(baseline):
     _, m = baseline
     assert m["V_disp"] == pytest.approx(ACHIEVED["V_disp"], rel=CI_TOLERANCES["V_rel"])
     assert m["V_curv"] == pytest.approx(ACHIEVED["V_curv"], rel=CI_TOLERANCES["V_rel"])
-    eta = 0.5 * (1 + ACHIEVED["U"] / ACHIEVED["V_disp"])     # the package's eta uses V_disp
+    assert ModelParams().wave_speed_definition == "curvature"
+    eta = 0.5 * (1 + ACHIEVED["U"] / ACHIEVED["V_curv"])     # the package's eta uses V_curv
     assert m["eta"] == pytest.approx(eta, abs=CI_TOLERANCES["eta_abs"])
-    ok = abs(m["eta"] - STUDY["eta"]) <= AIM["eta_abs"]
+    ok = (abs(m["eta"] - STUDY["eta"]) <= AIM["eta_abs"]
+          and abs(m["V_curv"] / STUDY["V"] - 1) <= AIM["V_rel"])
     assert ok == ("B4" not in MISSED)
 
 
@@ -114,7 +112,6 @@ def test_B3_resolution_40_vs_100_links(baseline):
     assert res.status == "ok", res.message
     u100 = float(build_dataset(res)["speed_BL_per_s"].values)
     rel = abs(u100 / m40["U"] - 1)
-    assert rel < B3_REL
     assert (rel < B3_STUDY_REL) == ("B3" not in MISSED)
 
 
@@ -151,7 +148,8 @@ def test_calibrate_round2_quick_writes_outputs(tmp_path):
                  "--out-dir", str(tmp_path)]) == 0
     with open(tmp_path / "probes_round2.csv", newline="") as fh:
         probes = list(csv.DictReader(fh))
-    assert len(probes) == 2 * 2 * 2            # 2 settings x 2 scalings of D x 2 probes
+    # 2 settings x 2 scalings of D x 2 probes, and the final candidate's 2 probes (R5)
+    assert len(probes) == 2 * 2 * 2 + 2
     assert {(float(r["E_Pa"]), float(r["D"]), float(r["freq_Hz"])) for r in probes} == {
         p[:3] for p in (r2.PROBES[0], r2.PROBES[-1])}
     with open(tmp_path / "candidates_round2.csv", newline="") as fh:
@@ -162,6 +160,7 @@ def test_calibrate_round2_quick_writes_outputs(tmp_path):
     with open(tmp_path / "chosen_round2.yaml") as fh:
         doc = yaml.safe_load(fh)
     assert doc["round"] == 2 and doc["quick"] is True
+    assert (tmp_path / "reference_check.csv").exists()
     if doc["chosen"] is not None:
         assert set(r2.CHOICE_FIELDS) == set(doc["chosen"])
     # a rerun computes nothing new (everything is cached in runs_round2.csv)

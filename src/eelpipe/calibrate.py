@@ -207,9 +207,15 @@ def _parse_row(row: dict[str, str]) -> dict[str, Any]:
     return out
 
 
+#: the model round 1 searched on (the MODEL_VERSION 4 defaults of everything it did not search);
+#: later defaults do not change what ``eelpipe calibrate --round 1`` reproduces
+ROUND1_BASE = ModelParams(moment="linear", C_D=1.0, C_T=2.7, s_active_end_L=1.0,
+                          active_edge="joint", wave_speed_definition="displacement")
+
+
 def baseline_params(changes: dict[str, Any], proto: Protocol,
                     base: ModelParams | None = None) -> ModelParams:
-    base = base or ModelParams()
+    base = base or ROUND1_BASE
     return base.replace(**{**BASELINE, **changes}, avg_cycles=proto.avg_cycles,
                         wall_limit_s=proto.wall_limit_s)
 
@@ -242,7 +248,7 @@ def simulate_metrics(changes: dict[str, Any], proto: Protocol,
 class Runner:
     def __init__(self, cache: RunCache, log: Callable[[str], None] = print,
                  base: ModelParams | None = None) -> None:
-        self.cache, self.log, self.base = cache, log, base or ModelParams()
+        self.cache, self.log, self.base = cache, log, base or ROUND1_BASE
         self.n_new = 0
 
     def __call__(self, stage: str, changes: dict[str, Any], proto: Protocol) -> dict[str, Any]:
@@ -458,7 +464,8 @@ REF_COLUMNS = ("target", "quantity", "study", "model", "rel_diff", "abs_diff", "
 
 
 def reference_rows(m40: dict[str, Any], b3: tuple[float, float] | None, wave_def: str,
-                   tol: dict[str, float]) -> list[dict[str, Any]]:
+                   tol: dict[str, float], b3_label: str = f"at t_end = {B3_T_END_S:g} s",
+                   ) -> list[dict[str, Any]]:
     """Rows of reference_check.csv from the steady N = 40 metrics and the B3 pair."""
     U, Vd, Vc, z = m40["U"], m40["V_disp"], m40["V_curv"], m40["zeta"]
     V = Vd if wave_def == "disp" else Vc
@@ -484,7 +491,7 @@ def reference_rows(m40: dict[str, Any], b3: tuple[float, float] | None, wave_def
     add("B5", "zeta", TARGET_ZETA, z, "abs", tol.get("zeta_abs", math.nan))
     if b3 is not None:
         u40, u100 = b3
-        rows.append({"target": "B3", "quantity": f"U(N=100)/U(N=40) - 1 at t_end = {B3_T_END_S:g} s",
+        rows.append({"target": "B3", "quantity": f"U(N=100)/U(N=40) - 1 {b3_label}",
                      "study": 0.0, "model": u100 / u40 - 1, "rel_diff": u100 / u40 - 1,
                      "abs_diff": "", "tolerance": f"abs {TARGET_B3_REL:g}",
                      "pass": bool(abs(u100 / u40 - 1) < TARGET_B3_REL),
@@ -547,7 +554,7 @@ def buckling_rows(choice: dict[str, Any], corners: Iterable[tuple[float, float, 
     from .integrate import simulate_case
 
     rows = []
-    base = ModelParams().replace(**{f: choice[f] for f in CHOICE_FIELDS})
+    base = ROUND1_BASE.replace(**{f: choice[f] for f in CHOICE_FIELDS})
     for E, D, f in corners:
         p = base.replace(E_Pa=E, D=D, freq_Hz=f, wall_limit_s=120.0)
         t0 = time.perf_counter()

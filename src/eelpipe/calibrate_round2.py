@@ -30,6 +30,13 @@ targets' own condition), N = 40, ``buckling_rule = fold``.
   the smallest loss (a tie between the two readings of D, which give the same baseline, goes
   to ``absolute``, the reading of MODEL_VERSION <= 4).
 
+* stage **R5 final** (added after R1-R4, from the N-convergence study, docs/model-choices.md
+  §5.4): the chosen candidate with :data:`FINAL_SPAN` (tail tip passive, cell-weighted ends of
+  the muscled span), steady at N = 40 and N = 100 and on every probe. These are the package
+  defaults.
+
+R1-R4 run on :data:`SEARCH_BASE` (muscles to the tail tip, as in MODEL_VERSION <= 4).
+
 Cost (measured, 2 cores): see docs/model-choices.md §5. Every simulation is cached in
 ``runs_round2.csv`` (one row per distinct parameter set and protocol), so a rerun only computes
 what is missing; ``eelpipe calibrate --round 2``.
@@ -57,6 +64,7 @@ from .calibrate import (
     loss_of,
     simulate_metrics,
 )
+from .params import ModelParams
 
 MOMENTS = ("linear", "continuum")
 GEOMETRIES = ("swapped", "literal")
@@ -95,6 +103,14 @@ PROBE = Protocol(PROBE_T_END_S, 1, 300.0)
 FAILED = ("buckled", "diverged", "timeout")
 
 FIXED = {"muscle_model": "hill", "mu_b_Pa_s": 3.0e3}
+#: the model stages R1-R4 search on: the MODEL_VERSION 4 muscled span (muscles to the tail tip,
+#: full muscles at every joint in the span); defaults added later do not change what R1-R4
+#: reproduce
+SEARCH_BASE = ModelParams(s_active_end_L=1.0, active_edge="joint")
+#: stage R5 (docs/model-choices.md §5.4): the chosen candidate with the muscled span that makes
+#: the baseline converge in N (found in the B3 study after R1-R4), confirmed on the baseline at
+#: N = 40 and N = 100 (steady) and on every probe
+FINAL_SPAN = {"s_active_end_L": 0.95, "active_edge": "cell"}
 CHOICE_FIELDS = ("moment", "geometry", "force_scaling", "sigma_ref_Pa", "sigma_ref_per_E",
                  "lambda_act_L", "duty", "C_D", "C_T")
 METRIC_FIELDS = ("status", "U", "U_extrap", "V_disp", "V_curv", "zeta", "k_eff_min_N_m2",
@@ -148,7 +164,7 @@ def _worker(changes: dict[str, Any], proto: Protocol) -> dict[str, Any]:
 
     with threadpool_limits(limits=1, user_api="blas"):
         try:
-            return simulate_metrics(changes, proto)
+            return simulate_metrics(changes, proto, SEARCH_BASE)
         except Exception as exc:  # noqa: BLE001 - a failed candidate is a data point
             return {"status": "error", "U": math.nan, "U_extrap": math.nan,
                     "V_disp": math.nan, "V_curv": math.nan, "zeta": math.nan,
@@ -311,14 +327,35 @@ def search(out_dir: Path, workers: int = 2, log: Callable[[str], None] = print,
     finite = [c for c in confirmed if np.isfinite(c["loss"])]
     # ties (the two readings of D give the same baseline) go to today's reading, 'absolute'
     chosen = min(finite, key=_rank) if finite else None
-    return {"candidates": cands, "probes": probe_rows, "chosen": chosen, "survivors": survivors,
+    # R5: the chosen candidate with the converging muscled span (FINAL_SPAN)
+    final: dict[str, Any] | None = None
+    if chosen is not None:
+        fin = {**_changes(chosen), **FINAL_SPAN}
+        r5 = run_many(cache, "R5-final", [(fin, confirm), ({**fin, "n_links": 100}, confirm)]
+                      + [({**fin, "E_Pa": E, "D": D, "freq_Hz": f}, probe_proto)
+                         for E, D, f, _fig in probes], workers, log)
+        final = score(r5[0], chosen["wave_def"], False)
+        final.update(force_scaling=chosen["force_scaling"], stage="R5-final", **FINAL_SPAN)
+        final["U_N100"] = r5[1]["U"]
+        bad = [(E, D, f, r["status"]) for (E, D, f, _), r in zip(probes, r5[2:], strict=True)
+               if r["status"] in FAILED or r["status"] == "error"]
+        final["n_probe_failed"] = len(bad)
+        final["probe_failures"] = ";".join(f"E{E:g}/D{D:g}/f{f:g}:{st}" for E, D, f, st in bad)
+        for (E, D, f, fig), r in zip(probes, r5[2:], strict=True):
+            probe_rows.append({**fin, "E_Pa": E, "D": D, "freq_Hz": f, "figures": fig,
+                               "status": r["status"], "U": r["U"],
+                               "k_eff_min_N_m2": r["k_eff_min_N_m2"], "t_end_s": r["t_end_s"],
+                               "wall_s": r["wall_s"]})
+        cands.append(final)
+    return {"candidates": cands, "probes": probe_rows, "chosen": chosen, "final": final,
+            "survivors": survivors,
             "n_simulations": len(cache.rows),
             "simulation_core_s": float(np.nansum([r["wall_s"] for r in cache.rows.values()]))}
 
 
-CAND_COLUMNS = ("stage", "protocol", *CHOICE_FIELDS, "wave_def", "status", "U", "U_used",
-                "V_disp", "V_curv", "V", "eta", "zeta", "loss", "n_probe_failed",
+CAND_COLUMNS = ("stage", "protocol", *CHOICE_FIELDS, "s_active_end_L", "active_edge", "wave_def", "status", "U", "U_used",
+                "V_disp", "V_curv", "V", "eta", "zeta", "loss", "U_N100", "n_probe_failed",
                 "probe_failures", "k_eff_min_N_m2", "wall_s")
-PROBE_COLUMNS = (*CHOICE_FIELDS, "E_Pa", "D", "freq_Hz", "figures", "status", "U",
+PROBE_COLUMNS = (*CHOICE_FIELDS, "s_active_end_L", "active_edge", "E_Pa", "D", "freq_Hz", "figures", "status", "U",
                  "k_eff_min_N_m2", "t_end_s", "wall_s")
 

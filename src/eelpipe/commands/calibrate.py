@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
                   flush=True)
 
     if args.round_ == 2:
-        return run_round2(args, out, log, t0)
+        return run_round2(args, out, tables, figs, log, t0)
     with threadpool_limits(limits=1, user_api="blas"):
         res = cal.search(out, quick=args.quick, log=log)
         cands, chosen, runner = res["candidates"], res["chosen"], res["runner"]
@@ -109,8 +109,10 @@ def cal_tolerances() -> dict[str, float]:
     return dict(cal.AIM_TOLERANCES)
 
 
-def run_round2(args: argparse.Namespace, out: Path, log: Any, t0: float) -> int:
-    """``--round 2``: candidates_round2.csv, probes_round2.csv, chosen_round2.yaml."""
+def run_round2(args: argparse.Namespace, out: Path, tables: Path, figs: Path, log: Any,
+               t0: float) -> int:
+    """``--round 2``: candidates_round2.csv, probes_round2.csv, chosen_round2.yaml and the
+    reference check of the final candidate (the package defaults)."""
     import yaml
 
     from .. import calibrate as cal
@@ -135,6 +137,18 @@ def run_round2(args: argparse.Namespace, out: Path, log: Any, t0: float) -> int:
                                   else "curvature")
         doc["metrics"] = {k: float(chosen[k]) for k in ("U_used", "V_disp", "V_curv", "eta",
                                                          "zeta", "loss")}
+    final = res.get("final")
+    if final is not None:
+        doc["final"] = {"changes_from_chosen": dict(r2.FINAL_SPAN),
+                        "metrics": {k: float(final[k]) for k in ("U", "U_N100", "V_disp",
+                                                                  "V_curv", "eta", "zeta",
+                                                                  "loss")},
+                        "n_probe_failed": int(final["n_probe_failed"]),
+                        "probe_failures": final["probe_failures"]}
+        rows = cal.reference_rows(final, (final["U"], final["U_N100"]), final["wave_def"],
+                                  cal_tolerances(), b3_label="(steady runs)")
+        cal.write_rows(rows, cal.REF_COLUMNS, tables / "reference_check.csv")
+        cal.reference_figure(rows, figs / "reference_check.png")
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "chosen_round2.yaml", "w") as fh:
         fh.write("# eelpipe calibrate --round 2 (docs/model-choices.md §5)\n")
