@@ -23,14 +23,16 @@ REPO = Path(__file__).resolve().parents[1]
 
 TINY = """
 figures: [fig10]
-sim_overrides: {t_min_s: 1.0, t_max_s: 1.5, min_cycles: 1, avg_cycles: 1, buckling_rule: keff}
+sim_overrides: {t_min_s: 1.0, t_max_s: 1.5, min_cycles: 1, avg_cycles: 1, buckling_rule: keff,
+                moment: linear}
 grids:
   fig10:
     E_Pa: [2.0e+3, 1.0e+5]
     D: [0.01, 0.18]
     freq_Hz: [2.0]
 """
-#: with the conservative K_eff rule, D = 0.18 on a 2 kPa body buckles at once (model §1.3 bound)
+#: with the conservative K_eff rule and Eq. 11's tension term (moment = linear), D = 0.18 on a
+#: 2 kPa body buckles at once (model §1.3 bound)
 BUCKLING = case_id(2.0e3, 0.18, 2.0)
 HEALTHY = case_id(1.0e5, 0.01, 2.0)
 

@@ -106,11 +106,13 @@ def test_cli_bad_arguments(tmp_path, args, needle):
     assert not (tmp_path / "x.nc").exists()
 
 
-@pytest.mark.parametrize(("rule", "needle"), [("keff", "K_eff"), ("fold", "folded")])
-def test_buckling_case_is_recorded_not_crashed(tmp_path, rule, needle):
+@pytest.mark.parametrize(("rule", "extra", "needle"),
+                         [("keff", "moment=linear", "K_eff"),     # Eq. 11's tension term
+                          ("fold", "psi_fold_rad=0.5", "folded")])
+def test_buckling_case_is_recorded_not_crashed(tmp_path, rule, extra, needle):
     out = tmp_path / "b.nc"
     r = _cli("simulate", "--E-Pa", "2e3", "--D", "0.18", "--freq-Hz", "1", "--t-end-s", "4",
-             "--set", f"buckling_rule={rule}", "--set", "psi_fold_rad=1.0", "--out", str(out))
+             "--set", f"buckling_rule={rule}", "--set", extra, "--out", str(out))
     assert r.returncode == 0, r.stderr
     m = json.loads(_cli("metrics", str(out), check=True).stdout)
     assert m["status"] == "buckled"
