@@ -40,7 +40,8 @@ case_defaults:
 # Calibrated model choices (eelpipe calibrate --round 2 -> results/calibration/chosen_round2.yaml;
 # docs/model-choices.md §5) are the package defaults: moment=continuum, geometry=swapped,
 # muscle_model=hill, force_scaling=absolute, sigma_ref_Pa=2.0e+6, lambda_act_L=1.0, duty=0.36,
-# C_D=2.0, C_T=1.35, mu_b_Pa_s=3000.0, buckling_rule=fold, wave_speed_definition=curvature.
+# C_D=2.0, C_T=1.35, s_active_end_L=0.95, active_edge=cell, mu_b_Pa_s=3000.0, buckling_rule=fold,
+# wave_speed_definition=curvature.
 # Override any of them here, e.g. {muscle_model: caf_only}.
 sim_overrides: {}
 

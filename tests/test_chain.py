@@ -201,3 +201,31 @@ def test_stage_newton_solves_the_stage_coupled_system(kw):
     M = np.kron(radau.A_INV / h, np.eye(n)) - blocks
     expected = np.linalg.solve(M, R.reshape(-1)).reshape(3, n)
     np.testing.assert_allclose(dZ, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
+
+
+@pytest.mark.parametrize("n_links", [40, 100])
+def test_muscled_span_ends_sit_at_s_a_and_s_e_for_every_N(n_links):
+    """active_edge = cell: each joint's muscle cross-section is weighted by the active fraction of
+    its cell, so the muscled length sum(weight) h equals s_e - s_a for every N (model §3.1);
+    'joint' gives full muscles on the span and the length moves with h."""
+    p = ModelParams(n_links=n_links)
+    ch = Chain(p)
+    b = ch.body
+    w = ch.area_act / b.area_joint[ch.active]
+    L = p.length_m
+    assert np.sum(w) * b.h == pytest.approx((p.s_active_end_L - p.s_active_L) * L, rel=1e-9)
+    s = b.s_joint[ch.active]
+    np.testing.assert_allclose(w[np.isclose(s, 0.1 * L)], 0.5)      # a joint exactly on an end
+    np.testing.assert_allclose(w[np.isclose(s, 0.95 * L)], 0.5)
+    assert np.all(w[s > 0.95 * L + 1e-12] == 0.0)                   # the passive tail tip
+    j = Chain(p.replace(active_edge="joint"))
+    wj = j.area_act / b.area_joint[j.active]
+    assert set(np.unique(wj)) <= {0.0, 1.0}
+    assert np.sum(wj) * b.h == pytest.approx((0.85 + 1.0 / n_links) * L, rel=1e-9)
+
+
+def test_muscled_span_must_not_be_empty():
+    from eelpipe.params import ParameterError
+
+    with pytest.raises(ParameterError, match="s_active_end_L"):
+        ModelParams(s_active_L=0.5, s_active_end_L=0.4)

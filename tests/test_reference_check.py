@@ -123,7 +123,8 @@ def test_calibrate_quick_writes_outputs(tmp_path):
 
     from eelpipe.cli import main
 
-    assert main(["calibrate", "--quick", "--quiet", "--out-dir", str(tmp_path)]) == 0
+    assert main(["calibrate", "--round", "1", "--quick", "--quiet", "--out-dir",
+                 str(tmp_path)]) == 0
     with open(tmp_path / "candidates.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 4                      # 2 simulations x 2 wave definitions
@@ -131,7 +132,7 @@ def test_calibrate_quick_writes_outputs(tmp_path):
     with open(tmp_path / "chosen.yaml") as fh:
         chosen = yaml.safe_load(fh)
     assert set(cal.CHOICE_FIELDS) <= set(chosen["chosen"])
-    assert (tmp_path / "reference_check.csv").exists()
+    assert (tmp_path / "reference_check_round1.csv").exists()
 
 
 def test_calibrate_round2_quick_writes_outputs(tmp_path):
@@ -146,6 +147,9 @@ def test_calibrate_round2_quick_writes_outputs(tmp_path):
 
     assert main(["calibrate", "--round", "2", "--quick", "--quiet", "--workers", "1",
                  "--out-dir", str(tmp_path)]) == 0
+    with open(tmp_path / "chosen_round2.yaml") as fh:
+        doc = yaml.safe_load(fh)
+    assert doc["chosen"] is not None, "the quick search chose nothing: see candidates_round2.csv"
     with open(tmp_path / "probes_round2.csv", newline="") as fh:
         probes = list(csv.DictReader(fh))
     # 2 settings x 2 scalings of D x 2 probes, and the final candidate's 2 probes (R5)
@@ -157,12 +161,9 @@ def test_calibrate_round2_quick_writes_outputs(tmp_path):
     for c in cands:
         if c["stage"] == "R3-probes" and c["n_probe_failed"] not in ("", "0"):
             assert c["loss"] == "inf"
-    with open(tmp_path / "chosen_round2.yaml") as fh:
-        doc = yaml.safe_load(fh)
     assert doc["round"] == 2 and doc["quick"] is True
     assert (tmp_path / "reference_check.csv").exists()
-    if doc["chosen"] is not None:
-        assert set(r2.CHOICE_FIELDS) == set(doc["chosen"])
+    assert set(r2.CHOICE_FIELDS) == set(doc["chosen"])
     # a rerun computes nothing new (everything is cached in runs_round2.csv)
     n_rows = (tmp_path / "runs_round2.csv").read_text().count("\n")
     assert main(["calibrate", "--round", "2", "--quick", "--quiet", "--workers", "1",

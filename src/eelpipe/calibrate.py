@@ -499,7 +499,8 @@ def reference_rows(m40: dict[str, Any], b3: tuple[float, float] | None, wave_def
     return rows
 
 
-def reference_figure(rows: list[dict[str, Any]], path: Path) -> None:
+def reference_figure(rows: list[dict[str, Any]], path: Path, label: str = "eelpipe defaults",
+                     ) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -516,7 +517,7 @@ def reference_figure(rows: list[dict[str, Any]], path: Path) -> None:
     x = np.arange(len(sel))
     fig, ax = plt.subplots(figsize=(7.5, 3.4))
     ax.bar(x - 0.2, study, 0.4, label="study (B1-B5)", color="0.6")
-    ax.bar(x + 0.2, model, 0.4, label="eelpipe defaults", color="C0")
+    ax.bar(x + 0.2, model, 0.4, label=label, color="C0")
     for i, r in enumerate(sel):
         ax.annotate(f"{100 * r['rel_diff']:+.0f}%", (x[i] + 0.2, model[i]), ha="center",
                     va="bottom", fontsize=8)
@@ -564,11 +565,11 @@ def buckling_rows(choice: dict[str, Any], corners: Iterable[tuple[float, float, 
         w = ch.w[ch.active]
         margin = float(np.min(4 * np.pi * w**2 / ch.h**2))
         rows.append({"E_Pa": E, "D": D, "freq_Hz": f, "status": res.status,
-                     "D_sigma_over_E": D * p.sigma_ref_Pa / E, "bound_4pi_w2_h2_min": margin,
+                     "D_sigma_over_E": D * p.sigma_ref_effective_Pa / E, "bound_4pi_w2_h2_min": margin,
                      "t_reached_s": float(res.t[-1]) if res.t.size else 0.0,
                      "wall_s": time.perf_counter() - t0, "message": res.message})
         log(f"[buckling] E={E:g} D={D:g} f={f:g}: {res.status} (D sigma/E = "
-            f"{D * p.sigma_ref_Pa / E:.3g}, bound {margin:.3g})")
+            f"{D * p.sigma_ref_effective_Pa / E:.3g}, bound {margin:.3g})")
     return rows
 
 

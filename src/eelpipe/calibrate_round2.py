@@ -25,7 +25,7 @@ targets' own condition), N = 40, ``buckling_rule = fold``.
   ``sigma_ref_per_E`` = sigma / E_baseline, so the baseline itself is unchanged), run on every
   case of :data:`PROBES` for :data:`PROBE_T_END_S` s. Any probe that ends ``buckled``,
   ``diverged`` or ``timeout`` rejects the candidate (loss = inf).
-* stage **R4 confirm**: the :data:`N_CONFIRM` best probe-surviving candidates rerun on the
+* stage **R4 confirm**: the :data:`N_CONFIRM` best distinct probe-surviving settings rerun on the
   baseline with the package's steady-state stop; the chosen candidate is the confirmed one with
   the smallest loss (a tie between the two readings of D, which give the same baseline, goes
   to ``absolute``, the reading of MODEL_VERSION <= 4).
@@ -135,8 +135,16 @@ class Cache:
     """``runs_round2.csv``: one row per simulation, appended as soon as it finishes."""
 
     def __init__(self, path: Path) -> None:
+        from . import MODEL_VERSION
+
         self.path = path
         self.rows: dict[str, dict[str, Any]] = {}
+        # the cache is valid for one MODEL_VERSION (its keys hold only the searched choices)
+        stamp = path.with_suffix(".model_version")
+        if path.exists() and (not stamp.exists() or stamp.read_text().strip() != MODEL_VERSION):
+            path.rename(path.with_suffix(".csv.stale"))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        stamp.write_text(MODEL_VERSION + "\n")
         if path.exists():
             with open(path, newline="") as fh:
                 for row in csv.DictReader(fh):
@@ -146,7 +154,8 @@ class Cache:
                             r[k] = float(row[k])
                         except (TypeError, ValueError):
                             r[k] = math.nan
-                    self.rows[row["key"]] = r
+                    if r["status"] != "timeout":     # wall-time limited: rerun, do not reuse
+                        self.rows[row["key"]] = r
 
     def add(self, row: dict[str, Any]) -> None:
         self.rows[row["key"]] = row
@@ -316,7 +325,11 @@ def search(out_dir: Path, workers: int = 2, log: Callable[[str], None] = print,
             cands.append({**cand, "stage": "R3-probes",
                           "loss": cand["loss"] if not failed else math.inf})
     # R4: confirm the best survivors with the steady stop
-    conf_cands = sorted(survivors, key=_rank)[:n_confirm]
+    conf_cands = []       # the best distinct settings (a tie of the two D readings: absolute)
+    for c in sorted(survivors, key=_rank):
+        if _setting_of(c) not in {_setting_of(x) for x in conf_cands}:
+            conf_cands.append(c)
+    conf_cands = conf_cands[:n_confirm]
     r4 = run_many(cache, "R4-confirm", [(_changes(c), confirm) for c in conf_cands], workers, log)
     confirmed = []
     for c, r in zip(conf_cands, r4, strict=True):

@@ -68,7 +68,8 @@ class Chain:
         self.EI = 2.0 * b.k * b.w**2                               # 2 k w^2
         self.damp = 2.0 * b.gamma * b.w**2                         # 2 gamma w^2
         self.two_w_h = 2.0 * b.w / h
-        # muscles on joints with s_j >= s_a (small tolerance: the joint at exactly 0.1 L is active)
+        # muscles on the span [s_a, s_e] (§3.1): the active joints are a contiguous tail segment
+        # (with 'cell', joints beyond s_e keep their muscle states with zero cross-section)
         s_a, s_e = p.s_active_L * p.length_m, p.s_active_end_L * p.length_m
         if p.active_edge == "cell":
             # active fraction of each joint's cell [s_j - h/2, s_j + h/2] within [s_a, s_e]

@@ -167,7 +167,8 @@ class ModelParams:
     buckling_rule: str = _p("fold", "", "when a run stops as 'buckled': 'fold' = some joint angle "
                             "|psi_j| exceeds psi_fold_rad (the chain has folded; K_eff <= 0 alone "
                             "is recorded, not fatal), 'keff' = the first time min K_eff <= 0 "
-                            "(model §1.3 caution, conservative)", choices=("fold", "keff"))
+                            "(model §1.3 caution, conservative; never fires with moment = continuum, whose K_eff "
+                            "= 2kw^2 > 0)", choices=("fold", "keff"))
     psi_fold_rad: float = _p(1.5707963267948966, "rad", "joint angle treated as a folded chain "
                              "(buckling_rule = fold)", minimum=0.0, exclusive_min=True)
     wall_limit_s: float = _p(600.0, "s", "give up (status 'timeout') after this wall time",

@@ -398,7 +398,7 @@ properties:
         type: integer
         minimum: 1
       buckling_rule:
-        description: "when a run stops as 'buckled': 'fold' = some joint angle |psi_j| exceeds psi_fold_rad (the chain has folded; K_eff <= 0 alone is recorded, not fatal), 'keff' = the first time min K_eff <= 0 (model §1.3 caution, conservative); default 'fold'"
+        description: "when a run stops as 'buckled': 'fold' = some joint angle |psi_j| exceeds psi_fold_rad (the chain has folded; K_eff <= 0 alone is recorded, not fatal), 'keff' = the first time min K_eff <= 0 (model §1.3 caution, conservative; never fires with moment = continuum, whose K_eff = 2kw^2 > 0); default 'fold'"
         enum: ["fold", "keff"]
       psi_fold_rad:
         description: "joint angle treated as a folded chain (buckling_rule = fold) [rad]; default 1.5707963267948966"

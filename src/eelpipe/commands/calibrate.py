@@ -1,10 +1,16 @@
 """``eelpipe calibrate``: calibrate the open model choices on the study's baseline (B1-B5).
 
-Runs the declared search of :mod:`eelpipe.calibrate` (caf_only screen, Hill finalists, steady
-confirmation), scores every candidate with the stated loss and writes ``candidates.csv``,
-``chosen.yaml``, ``sensitivity.csv``, ``buckling.csv`` and ``runs.csv`` (the per-simulation cache)
-to ``--out-dir``, plus ``reference_check.csv`` / ``reference_check.png`` (the chosen values against
-B1-B5). Reruns reuse ``runs.csv``. ``--quick`` runs a tiny 2-candidate version (for tests).
+``--round 2`` (default) runs calibration round 2 of :mod:`eelpipe.calibrate_round2` (moment
+form, meaning of D, Taylor coefficients, lambda_act, duty; baseline screen, sweep probes, steady
+confirmation, and the final candidate with the converging muscled span) and writes
+``candidates_round2.csv``, ``probes_round2.csv``, ``chosen_round2.yaml`` and ``runs_round2.csv``
+(the cache) to ``--out-dir``, plus ``reference_check.csv`` / ``reference_check.png`` (the package
+defaults against B1-B5) to the tables / figures folders.
+
+``--round 1`` reruns round 1 (:mod:`eelpipe.calibrate`, baseline only, on the model it searched:
+MODEL_VERSION 4) and writes ``candidates.csv``, ``chosen.yaml``, ``sensitivity.csv``,
+``buckling.csv``, ``runs.csv`` and its own ``reference_check_round1.csv`` / ``.png`` to
+``--out-dir``. Reruns reuse the caches. ``--quick`` runs a tiny version of either (for tests).
 """
 
 from __future__ import annotations
@@ -33,10 +39,10 @@ def add_parser(sub: Any) -> None:
                    help="tiny search (2 candidates, 2 s runs, no Hill / sensitivity / buckling)")
     p.add_argument("--skip-extras", action="store_true",
                    help="only the search (no sensitivity, reference check, buckling)")
-    p.add_argument("--round", type=int, choices=(1, 2), default=1, dest="round_",
-                   help="1 = round-1 search (baseline only); 2 = round-2 search (moment form, "
-                        "D scaling, C_D, C_T; baseline plus the sweep probes; "
-                        "eelpipe.calibrate_round2). Default 1")
+    p.add_argument("--round", type=int, choices=(1, 2), default=2, dest="round_",
+                   help="2 = round-2 search (moment form, D scaling, C_D, C_T; baseline plus "
+                        "the sweep probes; the package defaults; default); 1 = round-1 search "
+                        "(baseline only, MODEL_VERSION 4)")
     p.add_argument("--workers", type=int, default=2,
                    help="parallel simulations for --round 2 (default 2)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
@@ -83,8 +89,10 @@ def run(args: argparse.Namespace) -> int:
             cal.write_rows(sens, cal.SENS_COLUMNS, out / "sensitivity.csv")
             b3 = cal.b3_pair(runner, choice)
             rows = cal.reference_rows(chosen, b3, chosen["wave_def"], cal_tolerances())
-            cal.write_rows(rows, cal.REF_COLUMNS, tables / "reference_check.csv")
-            cal.reference_figure(rows, figs / "reference_check.png")
+            # round 1's choice is not the package default any more: its own file names
+            cal.write_rows(rows, cal.REF_COLUMNS, out / "reference_check_round1.csv")
+            cal.reference_figure(rows, out / "reference_check_round1.png",
+                                 label="round-1 choice")
             buck = cal.buckling_rows(choice, log=log)
             cal.write_rows(buck, cal.BUCKLING_COLUMNS, out / "buckling.csv")
             extra["b3_U40_U100_BL_per_s"] = [float(b3[0]), float(b3[1])]
@@ -92,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
                                         if r["status"] == "buckled"]
         elif args.quick:
             rows = cal.reference_rows(chosen, None, chosen["wave_def"], cal_tolerances())
-            cal.write_rows(rows, cal.REF_COLUMNS, tables / "reference_check.csv")
+            cal.write_rows(rows, cal.REF_COLUMNS, out / "reference_check_round1.csv")
         extra["new_simulations"] = runner.n_new
         extra["wall_time_s"] = round(time.perf_counter() - t0, 1)
         cal.write_chosen(chosen, out / "chosen.yaml", extra)
