@@ -158,7 +158,10 @@ class ModelParams:
                          exclusive_min=True)
     t_min_s: float = _p(12.0, "s", "minimum simulated time before steady state may be declared",
                         minimum=0.0)
-    t_max_s: float = _p(40.0, "s", "maximum simulated time", minimum=0.0, exclusive_min=True)
+    t_max_s: float = _p(60.0, "s", "maximum simulated time (60 s = 30 cycles at the lowest swept "
+                        "f = 0.5 Hz, so min_cycles = 20 leaves 10 chances to be steady; "
+                        "40 s until MODEL_VERSION 5 gave 0.5 Hz cases a single one)",
+                        minimum=0.0, exclusive_min=True)
     min_cycles: int = _p(20, "1", "minimum number of cycles before steady state", minimum=1)
     steady_tol: float = _p(2.0e-3, "1", "steady when cycle-mean speed changes by less than this "
                            "(relative) between consecutive cycles", minimum=0.0,

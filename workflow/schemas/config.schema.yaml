@@ -382,7 +382,7 @@ properties:
         type: number
         minimum: 0.0
       t_max_s:
-        description: "maximum simulated time [s]; default 40.0"
+        description: "maximum simulated time (60 s = 30 cycles at the lowest swept f = 0.5 Hz, so min_cycles = 20 leaves 10 chances to be steady; 40 s until MODEL_VERSION 5 gave 0.5 Hz cases a single one) [s]; default 60.0"
         type: number
         exclusiveMinimum: 0.0
       min_cycles:
