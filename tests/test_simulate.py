@@ -161,3 +161,16 @@ def test_xarray_free_writer_gives_the_same_file(tmp_path):
     assert a.read_bytes() == b.read_bytes()
     ds = io.read_case(a)
     assert ds["com_x"].attrs["units"] == "m"
+
+
+def test_a_run_that_settles_does_not_depend_on_t_max():
+    """t_max_s only bounds runs that do not settle: a run that stops at its steady criterion gives
+    the same samples whatever the bound (so raising the default from 40 to 60 s changed only the
+    cases that had ended not_steady)."""
+    p = ModelParams(freq_Hz=2.0, t_min_s=1.0, min_cycles=2, avg_cycles=1, steady_tol=0.5)
+    a = simulate_case(p.replace(t_max_s=3.0))
+    b = simulate_case(p.replace(t_max_s=6.0))
+    assert a.status == b.status == "ok"
+    assert a.stats["t_end_s"] < 3.0
+    np.testing.assert_array_equal(a.t, b.t)
+    np.testing.assert_array_equal(a.y, b.y)
