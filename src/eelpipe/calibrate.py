@@ -170,6 +170,18 @@ def run_key(changes: dict[str, Any], proto: Protocol) -> str:
                       sort_keys=True)
 
 
+def append_csv_row(path: Path, row: dict[str, Any], columns: Iterable[str]) -> None:
+    """Append ``row`` (missing columns empty) to the CSV cache ``path``, header first if new."""
+    columns = tuple(columns)
+    new = not path.exists()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=columns)
+        if new:
+            w.writeheader()
+        w.writerow({k: row.get(k, "") for k in columns})
+
+
 class RunCache:
     """``runs.csv``: one row per simulation (appended as soon as it finishes)."""
 
@@ -186,13 +198,7 @@ class RunCache:
 
     def add(self, row: dict[str, Any]) -> None:
         self.rows[row["key"]] = row
-        new = not self.path.exists()
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        with open(self.path, "a", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=RUN_COLUMNS)
-            if new:
-                w.writeheader()
-            w.writerow({k: row.get(k, "") for k in RUN_COLUMNS})
+        append_csv_row(self.path, row, RUN_COLUMNS)
 
 
 def _parse_row(row: dict[str, str]) -> dict[str, Any]:

@@ -60,6 +60,7 @@ from .calibrate import (
     SCREEN,
     WAVE_DEFS,
     Protocol,
+    append_csv_row,
     eta_of,
     loss_of,
     simulate_metrics,
@@ -100,7 +101,8 @@ PROBES = (
 )
 PROBE_T_END_S = 4.0
 PROBE = Protocol(PROBE_T_END_S, 1, 300.0)
-FAILED = ("buckled", "diverged", "timeout")
+#: probe statuses that reject a candidate ('error': the simulation raised, see _worker)
+FAILED = ("buckled", "diverged", "timeout", "error")
 
 FIXED = {"muscle_model": "hill", "mu_b_Pa_s": 3.0e3}
 #: the model stages R1-R4 search on: the MODEL_VERSION 4 muscled span (muscles to the tail tip,
@@ -159,13 +161,7 @@ class Cache:
 
     def add(self, row: dict[str, Any]) -> None:
         self.rows[row["key"]] = row
-        new = not self.path.exists()
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        with open(self.path, "a", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=RUN_COLUMNS)
-            if new:
-                w.writeheader()
-            w.writerow({k: row.get(k, "") for k in RUN_COLUMNS})
+        append_csv_row(self.path, row, RUN_COLUMNS)
 
 
 def _worker(changes: dict[str, Any], proto: Protocol) -> dict[str, Any]:
@@ -265,6 +261,22 @@ def _changes(c: dict[str, Any], scaling: str | None = None) -> dict[str, Any]:
                    c["C_T"], c["duty"], scaling or c["force_scaling"])
 
 
+def _probe_jobs(base: dict[str, Any], probes: Iterable[tuple[float, float, float, str]],
+                proto: Protocol) -> list[tuple[dict[str, Any], Protocol]]:
+    return [({**base, "E_Pa": E, "D": D, "freq_Hz": f}, proto) for E, D, f, _fig in probes]
+
+
+def _probe_outcome(base: dict[str, Any], probes: tuple[tuple[float, float, float, str], ...],
+                   rows: list[dict[str, Any]]) -> tuple[int, str, list[dict[str, Any]]]:
+    """Failed-probe count, their description and one output row per probe of ``base``."""
+    failed = [(E, D, f, r["status"]) for (E, D, f, _), r in zip(probes, rows, strict=True)
+              if r["status"] in FAILED]
+    out = [{**base, "E_Pa": E, "D": D, "freq_Hz": f, "figures": fig, "status": r["status"],
+            "U": r["U"], "k_eff_min_N_m2": r["k_eff_min_N_m2"], "t_end_s": r["t_end_s"],
+            "wall_s": r["wall_s"]} for (E, D, f, fig), r in zip(probes, rows, strict=True)]
+    return len(failed), ";".join(f"E{E:g}/D{D:g}/f{f:g}:{s}" for E, D, f, s in failed), out
+
+
 def screen_grid() -> list[dict[str, Any]]:
     return [setting(m, g, s, lam, cd, ct)
             for m in MOMENTS for g in GEOMETRIES for s in SIGMA_GRID[g] for lam in LAMBDA_GRID
@@ -273,7 +285,7 @@ def screen_grid() -> list[dict[str, Any]]:
 
 def search(out_dir: Path, workers: int = 2, log: Callable[[str], None] = print,
            quick: bool = False) -> dict[str, Any]:
-    """Stages R1-R4; returns candidates, probe rows and the chosen candidate."""
+    """Stages R1-R5; returns candidates, probe rows, the chosen (R4) and the final (R5) one."""
     cache = Cache(out_dir / "runs_round2.csv")
     if quick:   # tests: two screened settings, two probes, short runs
         screen = Protocol(2.0, 1, 120.0)
@@ -295,35 +307,21 @@ def search(out_dir: Path, workers: int = 2, log: Callable[[str], None] = print,
     cands += [score(r, w, True) for r in r2 for w in WAVE_DEFS]
     # R3: probes for the best distinct settings, both scalings of D
     finalists = _best_distinct(cands, n_probed)
-    probe_jobs = []
-    for c in finalists:
-        for sc in SCALINGS:
-            base = _changes(c, sc)
-            probe_jobs += [({**base, "E_Pa": E, "D": D, "freq_Hz": f}, probe_proto)
-                           for E, D, f, _fig in probes]
-    r3 = run_many(cache, "R3-probes", probe_jobs, workers, log)
+    probed = [(c, sc) for c in finalists for sc in SCALINGS]
+    r3 = run_many(cache, "R3-probes", [j for c, sc in probed
+                                       for j in _probe_jobs(_changes(c, sc), probes, probe_proto)],
+                  workers, log)
     probe_rows = []
     survivors = []
-    i = 0
-    for c in finalists:
-        for sc in SCALINGS:
-            rows = r3[i:i + len(probes)]
-            i += len(probes)
-            failed = [(E, D, f, r["status"]) for (E, D, f, _), r in zip(probes, rows, strict=True)
-                      if r["status"] in FAILED or r["status"] == "error"]
-            for (E, D, f, fig), r in zip(probes, rows, strict=True):
-                probe_rows.append({**_changes(c, sc),
-                                   "E_Pa": E, "D": D, "freq_Hz": f, "figures": fig,
-                                   "status": r["status"], "U": r["U"],
-                                   "k_eff_min_N_m2": r["k_eff_min_N_m2"],
-                                   "t_end_s": r["t_end_s"], "wall_s": r["wall_s"]})
-            cand = {**c, "force_scaling": sc, "n_probe_failed": len(failed),
-                    "probe_failures": ";".join(f"E{E:g}/D{D:g}/f{f:g}:{s}"
-                                               for E, D, f, s in failed)}
-            if not failed:
-                survivors.append(cand)
-            cands.append({**cand, "stage": "R3-probes",
-                          "loss": cand["loss"] if not failed else math.inf})
+    for i, (c, sc) in enumerate(probed):
+        n_failed, failures, rows = _probe_outcome(_changes(c, sc), probes,
+                                                  r3[i * len(probes):(i + 1) * len(probes)])
+        probe_rows += rows
+        cand = {**c, "force_scaling": sc, "n_probe_failed": n_failed, "probe_failures": failures}
+        if not n_failed:
+            survivors.append(cand)
+        cands.append({**cand, "stage": "R3-probes",
+                      "loss": cand["loss"] if not n_failed else math.inf})
     # R4: confirm the best survivors with the steady stop
     conf_cands = []       # the best distinct settings (a tie of the two D readings: absolute)
     for c in sorted(survivors, key=_rank):
@@ -344,21 +342,14 @@ def search(out_dir: Path, workers: int = 2, log: Callable[[str], None] = print,
     final: dict[str, Any] | None = None
     if chosen is not None:
         fin = {**_changes(chosen), **FINAL_SPAN}
-        r5 = run_many(cache, "R5-final", [(fin, confirm), ({**fin, "n_links": 100}, confirm)]
-                      + [({**fin, "E_Pa": E, "D": D, "freq_Hz": f}, probe_proto)
-                         for E, D, f, _fig in probes], workers, log)
+        r5 = run_many(cache, "R5-final", [(fin, confirm), ({**fin, "n_links": 100}, confirm),
+                                          *_probe_jobs(fin, probes, probe_proto)], workers, log)
         final = score(r5[0], chosen["wave_def"], False)
         final.update(force_scaling=chosen["force_scaling"], stage="R5-final", **FINAL_SPAN)
         final["U_N100"] = r5[1]["U"]
-        bad = [(E, D, f, r["status"]) for (E, D, f, _), r in zip(probes, r5[2:], strict=True)
-               if r["status"] in FAILED or r["status"] == "error"]
-        final["n_probe_failed"] = len(bad)
-        final["probe_failures"] = ";".join(f"E{E:g}/D{D:g}/f{f:g}:{st}" for E, D, f, st in bad)
-        for (E, D, f, fig), r in zip(probes, r5[2:], strict=True):
-            probe_rows.append({**fin, "E_Pa": E, "D": D, "freq_Hz": f, "figures": fig,
-                               "status": r["status"], "U": r["U"],
-                               "k_eff_min_N_m2": r["k_eff_min_N_m2"], "t_end_s": r["t_end_s"],
-                               "wall_s": r["wall_s"]})
+        final["n_probe_failed"], final["probe_failures"], rows = _probe_outcome(fin, probes,
+                                                                                r5[2:])
+        probe_rows += rows
         cands.append(final)
     return {"candidates": cands, "probes": probe_rows, "chosen": chosen, "final": final,
             "survivors": survivors,
@@ -366,9 +357,9 @@ def search(out_dir: Path, workers: int = 2, log: Callable[[str], None] = print,
             "simulation_core_s": float(np.nansum([r["wall_s"] for r in cache.rows.values()]))}
 
 
-CAND_COLUMNS = ("stage", "protocol", *CHOICE_FIELDS, "s_active_end_L", "active_edge", "wave_def", "status", "U", "U_used",
-                "V_disp", "V_curv", "V", "eta", "zeta", "loss", "U_N100", "n_probe_failed",
-                "probe_failures", "k_eff_min_N_m2", "wall_s")
-PROBE_COLUMNS = (*CHOICE_FIELDS, "s_active_end_L", "active_edge", "E_Pa", "D", "freq_Hz", "figures", "status", "U",
+CAND_COLUMNS = ("stage", "protocol", *CHOICE_FIELDS, *FINAL_SPAN, "wave_def", "status", "U",
+                "U_used", "V_disp", "V_curv", "V", "eta", "zeta", "loss", "U_N100",
+                "n_probe_failed", "probe_failures", "k_eff_min_N_m2", "wall_s")
+PROBE_COLUMNS = (*CHOICE_FIELDS, *FINAL_SPAN, "E_Pa", "D", "freq_Hz", "figures", "status", "U",
                  "k_eff_min_N_m2", "t_end_s", "wall_s")
 

@@ -99,6 +99,8 @@ class Chain:
         # Eq. 11's tension term -(h^2/4)(f_L + f_R) psi/h, written as tension_h (f_L + f_R) psi:
         # h/4 for 'linear', 0 for 'continuum' (its h -> 0 limit, §7 A21)
         self._tension_h = 0.25 * h if p.moment == "linear" else 0.0
+        # the same term in K_eff (§1.3): also present in the exact form, absent in 'continuum'
+        self._keff_tension = 0.0 if p.moment == "continuum" else 0.25 * h**2
         self.fluid = p.fluid
         self.radius = b.radius
         self.nfev = 0
@@ -664,8 +666,7 @@ class Chain:
     def k_eff(self, fL: Array, fR: Array) -> Array:
         """K_eff = 2kw^2 - h^2/4 (f_L + f_R) per joint (N m^2, §1.3) for forces (..., N-1);
         2kw^2 with ``moment = 'continuum'`` (no tension term)."""
-        coef = 0.0 if self.p.moment == "continuum" else 0.25 * self.h**2
-        return self.EI - coef * (fL + fR)
+        return self.EI - self._keff_tension * (fL + fR)
 
 
 class StructuredLU:
