@@ -144,19 +144,21 @@ def test_relative_force_scaling_is_sigma_per_E_times_E():
     assert Chain(ab.replace(E_Pa=2.0e3)).force_scale == pytest.approx(ab.D * 2.0e6)
 
 
-@pytest.mark.parametrize("c", [2.0e3, 1.5e3 + 700j])
-def test_structured_lu_solves_the_newton_matrix(c):
-    ch = Chain(ModelParams())
+@pytest.mark.parametrize("kw", [{}, {"moment": "exact"}, {"muscle_model": "caf_only"}])
+def test_error_system_solves_c_minus_J(kw):
+    """StageNewton's block-eliminated c I - J (the error estimate's matrix) == a dense solve."""
+    from eelpipe import radau
+
+    ch = Chain(ModelParams(**kw))
     y = _spun_state(ch)
-    J = ch.jac(0.2, y)
-    W = -J.astype(type(c))
-    W[np.diag_indices_from(W)] += c
+    alg = radau.StageNewton(ch.ensemble)
+    J = ch.ensemble.jacobian(np.array([0.2]), y[None])
+    c = 2.0e3
+    s = alg.error_system(J, np.array([c]))
     r = np.random.default_rng(0).standard_normal(y.size)
-    x = ch.factor(W).solve(r)
+    x = alg.error_solve(s, r[None])[0]
+    W = c * np.eye(y.size) - ch.jac(0.2, y)
     np.testing.assert_allclose(W @ x, r, atol=1e-8 * np.abs(r).max())
-    Wb = np.eye(y.size) - (1.0 / c) * J            # BDF's form I - c J
-    xb = ch.factor(Wb).solve(r)
-    np.testing.assert_allclose(Wb @ xb, r, atol=1e-8 * np.abs(r).max())
 
 
 @pytest.mark.parametrize("muscle_model", ["hill", "caf_only"])
@@ -176,11 +178,10 @@ def test_batched_stage_rhs_equals_rhs(muscle_model, moment):
 @pytest.mark.parametrize("kw", [{}, {"moment": "exact"}, {"muscle_model": "caf_only"},
                                 {"fluid": False}])
 def test_stage_newton_solves_the_stage_coupled_system(kw):
-    """StageNewton's block elimination == a dense solve of ((hA)^-1 (x) I - diag(J_i)) dZ = R
+    """StageNewton's stage-system elimination == a dense solve of ((hA)^-1 (x) I - diag(J_i)) dZ = R
     with J_i = Chain.jac at each stage (same angles and velocities, different CE lengths and
     times, so M(q)^-1 and the water terms are the same at the three stages)."""
     from eelpipe import radau
-    from eelpipe.chain import StageNewton
 
     ch = Chain(ModelParams(**kw))
     y = _spun_state(ch)
@@ -190,10 +191,11 @@ def test_stage_newton_solves_the_stage_coupled_system(kw):
         Y[:, ch.i_lc:ch.i_en] += 0.05 * rng.standard_normal((3, ch.n_lc))
     t = 0.4 + np.array([0.0, 0.003, 0.006])
     h = 0.01
-    alg = StageNewton(ch)
-    system = alg.stage_system(alg.jac(t[0], y), h, t, Y)
+    alg = radau.StageNewton(ch.ensemble)
+    J = ch.ensemble.jacobian(t[:1], y[None])
+    system = alg.stage_system(J, np.array([h]), t[None], Y[None], np.array([0]))
     R = rng.standard_normal((3, ch.n_state))
-    dZ = system.solve(R)
+    dZ = alg.stage_solve(system, R[None])[0]
     n = ch.n_state
     blocks = np.zeros((3 * n, 3 * n))
     for i in range(3):

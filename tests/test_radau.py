@@ -6,12 +6,22 @@ import pytest
 from eelpipe import radau
 
 
-class _LU:
-    def __init__(self, W):
-        self.W = W
+class _Model:
+    """y' = fun(t, y) for k cases at S states: the interface EnsembleRadau calls."""
 
-    def solve(self, b):
-        return np.linalg.solve(self.W, b)
+    def __init__(self, fun):
+        self.fun = fun
+
+    def rhs(self, t, Y, idx):
+        return self.fun(t, Y)
+
+
+def _solver(fun, L, y0, t_end, **kw):
+    y0 = np.atleast_2d(y0)
+    k = y0.shape[0]
+    alg = radau.DenseNewton(lambda t, y: np.broadcast_to(L, (t.shape[0], *L.shape)))
+    return radau.EnsembleRadau(_Model(fun), alg, np.zeros(k), y0, np.full(k, t_end),
+                               rtol=kw.pop("rtol"), atol=kw.pop("atol"), **kw)
 
 
 def _stiff_linear():
@@ -27,7 +37,7 @@ def _stiff_linear():
         return np.stack([np.cos(t), -2 * np.sin(2 * t), 2 * t], axis=-1)
 
     def fun(t, Y):
-        return (Y - g(t)) @ L.T + dg(t)
+        return np.einsum("...j,ij->...i", Y - g(t), L) + dg(t)
 
     return L, g, fun
 
@@ -35,20 +45,17 @@ def _stiff_linear():
 @pytest.mark.parametrize("rtol", [1e-3, 1e-6])
 def test_stiff_linear_problem_is_solved_to_tolerance(rtol):
     L, g, fun = _stiff_linear()
-    solver = radau.RadauIIA(fun, lambda t, y: L, radau.TransformedNewton(_LU), 0.0, g(0.0), 3.0,
-                            rtol=rtol, atol=rtol * 1e-3)
-    t_dense, err_dense = [], []
-    while solver.status == "running":
-        solver.step()
-        sol = solver.dense_output()
-        tm = 0.5 * (sol.t_old + sol.t_new)
-        t_dense.append(tm)
-        err_dense.append(np.max(np.abs(sol(tm) - g(tm))))
-    assert solver.status == "finished" and solver.t == 3.0
-    err_end = np.max(np.abs(solver.y - g(3.0)))
+    solver = _solver(fun, L, g(0.0), 3.0, rtol=rtol, atol=rtol * 1e-3)
+    err_dense = []
+    while solver.status[0] == radau.RUNNING:
+        if solver.step().size:
+            tm = solver.sol_t_old[0] + 0.5 * solver.sol_h[0]
+            err_dense.append(np.max(np.abs(solver.dense(0, tm) - g(tm))))
+    assert solver.status[0] == radau.FINISHED and solver.t[0] == 3.0
+    err_end = np.max(np.abs(solver.y[0] - g(3.0)))
     assert err_end < 20 * rtol
     assert max(err_dense) < 50 * rtol           # the collocation polynomial between steps
-    assert solver.n_steps < (60 if rtol == 1e-3 else 400)
+    assert solver.n_steps[0] < (60 if rtol == 1e-3 else 400)
 
 
 def test_order_five_on_a_smooth_problem():
@@ -57,16 +64,16 @@ def test_order_five_on_a_smooth_problem():
     L = np.array([[-2.0, 1.0, 0.0], [0.0, -1.0, 0.5], [0.3, 0.0, -0.5]])
 
     def f2(t, Y):
-        return (Y - g(t)) @ L.T + np.stack([np.cos(t), -2 * np.sin(2 * t), 2 * t], axis=-1)
+        return np.einsum("...j,ij->...i", Y - g(t), L) + np.stack(
+            [np.cos(t), -2 * np.sin(2 * t), 2 * t], axis=-1)
 
     errs = []
     for h in (0.2, 0.1):
-        s = radau.RadauIIA(f2, lambda t, y: L, radau.TransformedNewton(_LU), 0.0, g(0.0), 2.0,
-                           rtol=1e3, atol=1e3, max_step=h)
-        s.h_abs = h
-        while s.status == "running":
+        s = _solver(f2, L, g(0.0), 2.0, rtol=1e3, atol=1e3, max_step=h)
+        s.h_abs[:] = h
+        while s.status[0] == radau.RUNNING:
             s.step()
-            s.h_abs = h
-        errs.append(np.max(np.abs(s.y - g(2.0))))
+            s.h_abs[:] = h
+        errs.append(np.max(np.abs(s.y[0] - g(2.0))))
     order = np.log2(errs[0] / errs[1])
     assert 4.0 < order < 6.5

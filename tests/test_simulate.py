@@ -134,22 +134,18 @@ def test_speed_converges_in_solver_tolerance():
 
 
 @pytest.mark.parametrize("kw", [{}, {"muscle_model": "caf_only", "moment": "exact"}])
-def test_newton_variants_agree_with_the_textbook_path(kw):
-    """The stage-exact Newton, the classical simplified Newton and the textbook solve_ivp(Radau)
-    integrate the same equations: the COM displacement over 0.6 s agrees to the tolerance level,
-    and the stage-exact Newton fails no more often than the simplified one."""
-    disp, stats = {}, {}
-    for name, over in (("stage", {"newton": "stage"}), ("simplified", {"newton": "simplified"}),
-                       ("reference", {"solver": "reference"})):
+def test_fast_path_agrees_with_the_textbook_path(kw):
+    """The ensemble Radau stepper (stage-exact Newton) and the textbook solve_ivp(Radau)
+    integrate the same equations: the COM displacement over 0.6 s agrees to the tolerance
+    level."""
+    disp = {}
+    for name, over in (("radau", {}), ("reference", {"solver": "reference"})):
         res = simulate_case(ModelParams(**kw, **over), t_end_s=0.6)
         assert res.status == "ok", res.message
         ch = res.chain
         x, y = ch.com(res.y[[0, -1], :ch.nq])
         disp[name] = np.hypot(x[1] - x[0], y[1] - y[0])
-        stats[name] = res.stats
-    assert disp["stage"] == pytest.approx(disp["reference"], rel=2e-3)
-    assert disp["simplified"] == pytest.approx(disp["reference"], rel=2e-3)
-    assert stats["stage"]["n_newton_fail"] <= stats["simplified"]["n_newton_fail"]
+    assert disp["radau"] == pytest.approx(disp["reference"], rel=2e-3)
 
 
 def test_xarray_free_writer_gives_the_same_file(tmp_path):

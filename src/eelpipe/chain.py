@@ -1,32 +1,48 @@
 """Chain dynamics in reduced coordinates (docs/model.md §1.2, §1.3, §1.5).
 
 Generalised coordinates q = (x_1, y_1, phi_1..phi_N): the centre of the head link and the link
-angles; pin joints and rigid links hold by construction. The right-hand side of
+angles; pin joints and rigid links hold by construction. The state is
 
     y = (q, qdot, l_c[muscles], W_muscle, W_fluid, W_damping)
 
-is ``Chain.rhs(t, y)``; the last three states are energy quadratures (J) used for the energy
-balance (muscle work in, fluid dissipation and internal damping out).
+the last three entries being energy quadratures (J) for the energy balance (muscle work in,
+fluid dissipation and internal damping out).
 
-Everything is vectorised over links and joints; constant matrices are built once.
+Two classes:
+
+* :class:`Chain` -- one parameter set: the body's constants, kinematics, energies, the joint
+  terms for the case file, and single-state wrappers (``rhs``, ``jac``) for scipy and tests.
+* :class:`ChainEnsemble` -- the dynamics, written once, for K cases of the same structure
+  (same N, muscle model, moment form; any E, D, f, ...) at S states each: ``rhs(t (K, S),
+  Y (K, S, n))``. A single case is K = 1. Every operation works on each case separately
+  (elementwise ufuncs, stacked matrix products, per-matrix LAPACK calls), so a case's numbers do
+  not depend on its batch-mates (docs/model.md §4.2, tested bit for bit).
+
+The strains (Eqs. 7-10), the joint moments (Eqs. 5-11) and the mass matrix (§1.5) are each one
+module-level function used by both classes.
 """
 
 from __future__ import annotations
 
+import contextlib
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import lapack, lu_factor, lu_solve
 
 from . import muscle as mus
 from .body import Body, make_body
 from .fluid import taylor_force
 from .params import ModelParams
-from .radau import A_INV, A
 
 Array = NDArray[np.float64]
 
 
-def _scatter_D(X: Array) -> Array:
+class ChainBlowUp(RuntimeError):
+    """Raised by the single-state wrappers when the state is no longer finite."""
+
+
+def scatter_D(X: Array) -> Array:
     """X D for X (..., m, N-1) and the difference matrix D (psi = D phi): (..., m, N)."""
     out = np.zeros((*X.shape[:-1], X.shape[-1] + 1))
     out[..., :-1] -= X
@@ -34,16 +50,89 @@ def _scatter_D(X: Array) -> Array:
     return out
 
 
-class ChainBlowUp(RuntimeError):
-    """Raised from the right-hand side when the state is no longer finite."""
+# ---- the physics, once ------------------------------------------------------------------------
+def strains(psi: Array, psid: Array, w: Array, two_w_h: Array, link_m: float,
+            ) -> tuple[Array, Array, Array, Array, Array, Array]:
+    """Delta_R, Delta_L, their rates and the arms L_R, L_L at every joint (§1.3, Eqs. 7-10).
+
+    ``psi``, ``psid`` (..., N-1) joint angles (rad) and rates (rad/s); ``w`` half the lateral
+    width (m) and ``two_w_h`` = 2 w / h, broadcastable; ``link_m`` the link length h (m)."""
+    c2, s2 = np.cos(0.5 * psi), np.sin(0.5 * psi)
+    dR = c2 - 1.0 - two_w_h * s2
+    dL = c2 - 1.0 + two_w_h * s2
+    dRd = -0.5 * psid * (s2 + two_w_h * c2)
+    dLd = -0.5 * psid * (s2 - two_w_h * c2)
+    LR = w * c2 + 0.5 * link_m * s2
+    LL = w * c2 - 0.5 * link_m * s2
+    return dR, dL, dRd, dLd, LR, LL
+
+
+def joint_moments(fL: Array, fR: Array, psi: Array, psid: Array, c: dict[str, Any],
+                  ) -> tuple[Array, Array, Array]:
+    """Muscle, elastic and damping joint moments (N m), any leading shape (§1.3).
+
+    ``c`` holds the joint constants (broadcastable against the joints axis): ``k`` (N), ``gam``
+    (N s), ``w`` (m), ``two_w_h``, ``EI_h`` = 2kw^2/h (N m), ``damp_h`` = 2 gamma w^2/h (N m s),
+    ``tension_h`` (m; h/4 for 'linear', 0 for 'continuum'), ``link_m`` and ``exact``."""
+    if c["exact"]:
+        # M_j = G_L L_L - G_R L_R, G = f + k Delta + gamma Delta_dot (Eqs. 5-10, sign A5)
+        dR, dL, dRd, dLd, LR, LL = strains(psi, psid, c["w"], c["two_w_h"], c["link_m"])
+        M_mus = fL * LL - fR * LR
+        M_el = c["k"] * (dL * LL - dR * LR)
+        M_damp = c["gam"] * (dLd * LL - dRd * LR)
+    else:
+        # Eq. 11: (fL - fR) w + [2kw^2 - h^2/4 (fL + fR)] psi/h + 2 gamma w^2 psid/h
+        # ('continuum': without the h^2/4 tension term, §7 A21)
+        M_mus = (fL - fR) * c["w"] - c["tension_h"] * (fL + fR) * psi
+        M_el = c["EI_h"] * psi
+        M_damp = c["damp_h"] * psid
+    return M_mus, M_el, M_damp
+
+
+def mass_matrix(cos_phi: Array, sin_phi: Array, c: dict[str, Any]) -> Array:
+    """M(q) (..., N+2, N+2) of §1.5 for link angles (..., N): total mass on the (x, y) block,
+    couplings m^T B, and (h^2/4) C^T diag(m) C o cos(phi_j - phi_k) + diag(J)."""
+    N = cos_phi.shape[-1]
+    Mm = np.empty((*cos_phi.shape[:-1], N + 2, N + 2))
+    blk = Mm[..., 2:, 2:]
+    np.multiply(cos_phi[..., :, None], cos_phi[..., None, :], out=blk)
+    blk += sin_phi[..., :, None] * sin_phi[..., None, :]
+    blk *= c["Mc"]
+    di = np.arange(N)
+    blk[..., di, di] += c["J"]
+    Mm[..., 0, 0] = c["M_tot"]
+    Mm[..., 1, 1] = c["M_tot"]
+    Mm[..., 0, 1] = Mm[..., 1, 0] = 0.0
+    Mm[..., 0, 2:] = Mm[..., 2:, 0] = -c["hCtm"] * sin_phi
+    Mm[..., 1, 2:] = Mm[..., 2:, 1] = c["hCtm"] * cos_phi
+    return Mm
+
+
+def muscle_lengths(psi_act: Array, Lm0_mm: float, two_w_h_act: Array) -> Array:
+    """Muscle lengths L_m (mm), left then right, at the active joints (§3.3, Eqs. 7-8):
+    ``psi_act`` (..., n_act) -> (..., 2 n_act)."""
+    ps = 0.5 * psi_act
+    c2, s2 = np.cos(ps), np.sin(ps)
+    tws = two_w_h_act * s2
+    base = c2 - 1.0
+    return Lm0_mm * (1.0 + np.concatenate([base + tws, base - tws], axis=-1))
+
+
+#: ModelParams fields read as one scalar shared by a whole ensemble (everything else a case
+#: may change enters only through the per-case constant arrays)
+_SHARED_FIELDS = ("n_links", "length_m", "muscle_model", "moment", "fluid", "vn_eps_m_s",
+                  "P0_mN_mm2", "Lm0_mm", "ls0_mm", "mu_SE_mN_mm3", "se_smooth_mm",
+                  "lambda2_per_mm2", "lc0_mm", "B_ce_mN_s_mm3", "fv_smooth_mN_mm2",
+                  "alpha_p_s_mm", "alpha_m_s_mm", "alpha_max")
 
 
 class Chain:
-    """Right-hand side of the eel model for one parameter set.
+    """The eel model for one parameter set: constants, kinematics and output helpers.
 
     Layout of the state vector ``y`` (length ``n_state``):
     ``[0:N+2]`` q, ``[N+2:2N+4]`` qdot, then ``2*n_active`` CE lengths l_c (mm; left muscles then
     right muscles; only with ``muscle_model='hill'``), then 3 energy quadratures (J).
+    The dynamics live in :class:`ChainEnsemble`; :meth:`rhs` and :meth:`jac` are its K = 1 case.
     """
 
     def __init__(self, p: ModelParams, body: Body | None = None) -> None:
@@ -83,11 +172,14 @@ class Chain:
             self.active = np.nonzero(b.s_joint >= s_a - 1e-9 * h)[0]
             weight = (b.s_joint[self.active] <= s_e + 1e-9 * h).astype(float)
         self.n_act = self.active.size
+        self.j0 = int(self.active[0]) if self.n_act else N - 1
+        if self.n_act and not np.array_equal(self.active, np.arange(self.j0, N - 1)):
+            raise ValueError("active joints must form the tail segment")  # pragma: no cover
         self.area_act = b.area_joint[self.active] * weight
         lag = mus.stimulus_phase_lag(b.s_joint[self.active], p)
         self.lag_L = lag
         self.lag_R = lag + 0.5
-        self.calcium = mus.CalciumTable(np.concatenate([self.lag_L, self.lag_R]), p)
+        self.calcium = mus.calcium_table(np.concatenate([self.lag_L, self.lag_R]), p)
         self.hill = p.muscle_model == "hill"
         self.n_lc = 2 * self.n_act if self.hill else 0
         self.i_lc = 2 * self.nq
@@ -103,22 +195,31 @@ class Chain:
         self._keff_tension = 0.0 if p.moment == "continuum" else 0.25 * h**2
         self.fluid = p.fluid
         self.radius = b.radius
-        self.nfev = 0
-        # buffers and constants of the fast right-hand side
-        self._j0 = int(self.active[0]) if self.n_act else N - 1
-        if self.n_act and not np.array_equal(self.active, np.arange(self._j0, N - 1)):
-            raise ValueError("active joints must form the tail segment")  # pragma: no cover
-        self._cA2 = self.force_scale * np.concatenate([self.area_act, self.area_act])
-        self._Lm0 = p.Lm0_mm
-        self._fL = np.zeros(N - 1)
-        self._fR = np.zeros(N - 1)
-        self._EI_h = self.EI / h
-        self._damp_h = self.damp / h
-        self._hCT = 0.5 * h * self.C.T
-        self._buf4 = np.empty((4, N))
-        self._buf2 = np.empty((2, N))
-        self._Mbuf = np.empty((N + 2, N + 2), order="F")
-        self._diagN = np.diag_indices(N)
+        #: per-case constants of the dynamics (what ChainEnsemble stacks)
+        self.consts: dict[str, Any] = {
+            "m": m, "M_tot": self.M_tot, "hCtm": 0.5 * h * self.Ctm, "Mc": self.Mc,
+            "J": self.J, "k": self.k, "gam": self.gam, "w": self.w, "two_w_h": self.two_w_h,
+            "EI_h": self.EI / h, "damp_h": self.damp / h, "tension_h": self._tension_h,
+            "two_w_h_act": self.two_w_h[self.j0:],
+            "cA2": self.force_scale * np.concatenate([self.area_act, self.area_act]),
+            "radius": self.radius, "rho_f": p.rho_f_kg_m3, "mu_f": p.mu_f_Pa_s,
+            "C_D": p.C_D, "C_T": p.C_T,
+            "link_m": h, "exact": self.exact,
+        }
+        self._ensemble: ChainEnsemble | None = None
+
+    @property
+    def structure(self) -> tuple[Any, ...]:
+        """What cases must share to be integrated as one ensemble."""
+        return (self.N, self.h, self.hill, self.fluid, self.exact, self._tension_h, self.j0,
+                self.n_act, self.n_state, tuple(getattr(self.p, f) for f in _SHARED_FIELDS))
+
+    @property
+    def ensemble(self) -> ChainEnsemble:
+        """This case as a one-case :class:`ChainEnsemble` (built on first use)."""
+        if self._ensemble is None:
+            self._ensemble = ChainEnsemble([self])
+        return self._ensemble
 
     # ---- initial state (§4.3): straight, at rest, head tip at the origin ---------------------
     def initial_state(self) -> Array:
@@ -157,18 +258,10 @@ class Chain:
         py = np.concatenate([y[..., :1] - hy[..., :1], y + hy], axis=-1)
         return px, py
 
-    # ---- muscles (§3) ------------------------------------------------------------------------
+    # ---- muscles (§3) and joint moments (§1.3) -----------------------------------------------
     def strains(self, psi: Array, psid: Array) -> tuple[Array, Array, Array, Array, Array, Array]:
         """Delta_R, Delta_L, their rates and the arms L_R, L_L at every joint (§1.3, Eqs. 7-10)."""
-        c2, s2 = np.cos(0.5 * psi), np.sin(0.5 * psi)
-        tw = self.two_w_h
-        dR = c2 - 1.0 - tw * s2
-        dL = c2 - 1.0 + tw * s2
-        dRd = -0.5 * psid * (s2 + tw * c2)
-        dLd = -0.5 * psid * (s2 - tw * c2)
-        LR = self.w * c2 + 0.5 * self.h * s2
-        LL = self.w * c2 - 0.5 * self.h * s2
-        return dR, dL, dRd, dLd, LR, LL
+        return strains(psi, psid, self.w, self.two_w_h, self.h)
 
     def muscle_chi(self, t: float | Array, lc: Array, dL_act: Array, dR_act: Array,
                    ) -> tuple[Array, Array, Array, Array]:
@@ -187,34 +280,22 @@ class Chain:
         chi = P / p.P0_mN_mm2                                               # chi = P/P0 (§3.3)
         return chi[..., :n], chi[..., n:], vc, caf
 
-    # ---- joint moments (§1.3) ----------------------------------------------------------------
     def joint_terms(self, t: float | Array, q: Array, qd: Array, lc: Array) -> dict[str, Array]:
-        """Joint strains, muscle forces and moment parts (§1.3); readable reference version.
+        """Joint strains, muscle forces and moment parts (§1.3), for the case file.
 
         One state (q, qd 1-D) or many at once (t (nt,), q and qd (nt, N+2), lc (nt, n_lc)).
         """
         phi, om = q[..., 2:], qd[..., 2:]
         psi = phi[..., 1:] - phi[..., :-1]
         psid = om[..., 1:] - om[..., :-1]
-        dR, dL, dRd, dLd, LR, LL = self.strains(psi, psid)
+        dR, dL, _dRd, _dLd, _LR, _LL = self.strains(psi, psid)
         act = self.active
         chiL, chiR, vc, caf = self.muscle_chi(t, lc, dL[..., act], dR[..., act])
         fL = np.zeros(psi.shape)
         fR = np.zeros(psi.shape)
         fL[..., act] = self.force_scale * self.area_act * chiL
         fR[..., act] = self.force_scale * self.area_act * chiR
-        h = self.h
-        if self.exact:
-            # M_j = G_L L_L - G_R L_R, G = f + k Delta + gamma Delta_dot (Eqs. 5-10, sign A5)
-            M_mus = fL * LL - fR * LR
-            M_el = self.k * (dL * LL - dR * LR)
-            M_damp = self.gam * (dLd * LL - dRd * LR)
-        else:
-            # linear form (study Eq. 11): (fL - fR) w + [2kw^2 - h^2/4 (fL + fR)] psi/h + 2 gamma w^2 psid/h
-            # (continuum: without the h^2/4 tension term, §7 A21)
-            M_mus = (fL - fR) * self.w - self._tension_h * (fL + fR) * psi
-            M_el = self.EI * psi / h
-            M_damp = self.damp * psid / h
+        M_mus, M_el, M_damp = joint_moments(fL, fR, psi, psid, self.consts)
         return {"psi": psi, "psid": psid, "fL": fL, "fR": fR, "M_mus": M_mus, "M_el": M_el,
                 "M_damp": M_damp, "vc": vc, "caf": caf, "dL": dL, "dR": dR}
 
@@ -232,225 +313,22 @@ class Chain:
         vx, vy = self.velocities(q, qd)
         return 0.5 * ((vx**2 + vy**2) @ self.m) + 0.5 * (qd[..., 2:] ** 2 @ self.J)
 
-    # ---- mass matrix and generalised forces (§1.5) -------------------------------------------
     def mass_matrix(self, phi: Array) -> Array:
-        N = self.N
-        c, s = np.cos(phi), np.sin(phi)
-        Mm = np.empty((N + 2, N + 2))
-        Mm[0, 0] = Mm[1, 1] = self.M_tot
-        Mm[0, 1] = Mm[1, 0] = 0.0
-        hx = -0.5 * self.h * self.Ctm * s           # m^T B^x
-        hy = 0.5 * self.h * self.Ctm * c            # m^T B^y
-        Mm[0, 2:] = Mm[2:, 0] = hx
-        Mm[1, 2:] = Mm[2:, 1] = hy
-        blk = self.Mc * (np.outer(c, c) + np.outer(s, s))
-        blk[np.diag_indices(N)] += self.J
-        Mm[2:, 2:] = blk
-        return Mm
+        """M(q) (N+2, N+2) at link angles ``phi`` (§1.5)."""
+        return mass_matrix(np.cos(phi), np.sin(phi), self.consts)
 
-    def _muscle_lengths(self, psi_act: Array) -> Array:
-        """Muscle lengths L_m (mm), left then right, at the active joints (§3.3, Eqs. 7-8);
-        ``psi_act`` (..., n_act) -> (..., 2 n_act)."""
-        ps = 0.5 * psi_act
-        c2, s2 = np.cos(ps), np.sin(ps)
-        tws = self.two_w_h[self._j0:] * s2
-        base = c2 - 1.0
-        return self._Lm0 * (1.0 + np.concatenate([base + tws, base - tws], axis=-1))
-
-    def _moments(self, fL: Array, fR: Array, psi: Array, psid: Array,
-                 ) -> tuple[Array, Array, Array]:
-        """Muscle, damping and total joint moments (§1.3), any leading shape."""
-        if self.exact:
-            dR, dL, dRd, dLd, LR, LL = self.strains(psi, psid)
-            M_mus = fL * LL - fR * LR
-            M_damp = self.gam * (dLd * LL - dRd * LR)
-            Mj = M_mus + self.k * (dL * LL - dR * LR) + M_damp
-        else:   # study Eq. 11 (continuum: tension_h = 0)
-            M_mus = (fL - fR) * self.w - self._tension_h * (fL + fR) * psi
-            M_damp = self._damp_h * psid
-            Mj = M_mus + self._EI_h * psi + M_damp
-        return M_mus, M_damp, Mj
-
+    # ---- single-state wrappers of the ensemble's dynamics -------------------------------------
     def rhs(self, t: float, y: Array) -> Array:
-        """dy/dt (§1.5 reduced equations, §1.3 joint moments, §3 muscles, §2 water).
-
-        Same result as :meth:`rhs_reference`, with the matrix-vector products batched.
-        """
-        self.nfev += 1
-        N, h, nq = self.N, self.h, self.nq
-        p = self.p
-        phi = y[2:nq]
-        om = y[nq + 2:2 * nq]
-        c, s = np.cos(phi), np.sin(phi)
-        om2 = om * om
-        B4 = self._buf4
-        np.multiply(om, s, out=B4[0])
-        np.multiply(om, c, out=B4[1])
-        np.multiply(om2, c, out=B4[2])
-        np.multiply(om2, s, out=B4[3])
-        P4 = B4 @ self._hCT                       # (h/2) C (.)  for the 4 rows
-        vx = y[nq] - P4[0]                        # link-centre velocities (§1.2)
-        vy = y[nq + 1] + P4[1]
-        psi = phi[1:] - phi[:-1]
-        psid = om[1:] - om[:-1]
-        # muscles (§3): forces at the active joints (a contiguous tail segment)
-        j0 = self._j0
-        caf = self.calcium.caf_value(t)
-        n = self.n_act
-        cA = self._cA2
-        if self.hill:
-            Lm = self._muscle_lengths(psi[j0:])                 # L then R (Eqs. 7-8)
-            lc = y[self.i_lc:self.i_en]
-            hl = mus.hill(Lm, lc, caf, p)
-            P, vc = hl["P"], hl["vc"]
-            f_act = cA * (P / p.P0_mN_mm2)
-        else:
-            f_act = cA * caf
-        fL = self._fL
-        fR = self._fR
-        fL[j0:] = f_act[:n]
-        fR[j0:] = f_act[n:]
-        M_mus, M_damp, Mj = self._moments(fL, fR, psi, psid)
-        dM = np.empty(N)
-        dM[0] = Mj[0]
-        np.subtract(Mj[1:], Mj[:-1], out=dM[1:-1])
-        dM[-1] = -Mj[-1]
-        m = self.m
-        # g = h W - m alpha, alpha = -(h/2) C (om^2 tau)
-        G2 = self._buf2
-        if self.fluid:
-            Wx, Wy = taylor_force(vx, vy, c, s, self.radius, p.rho_f_kg_m3, p.mu_f_Pa_s,
-                                  p.C_D, p.C_T, p.vn_eps_m_s)
-            P_fluid = h * float(Wx @ vx + Wy @ vy)
-            np.multiply(h, Wx, out=G2[0])
-            np.multiply(h, Wy, out=G2[1])
-            G2[0] += m * P4[2]
-            G2[1] += m * P4[3]
-        else:
-            P_fluid = 0.0
-            np.multiply(m, P4[2], out=G2[0])
-            np.multiply(m, P4[3], out=G2[1])
-        CG = G2 @ self.C                          # (C^T g)
-        R = np.empty(nq)
-        R[0] = G2[0].sum()
-        R[1] = G2[1].sum()
-        R[2:] = 0.5 * h * (c * CG[1] - s * CG[0]) + dM
-        # mass matrix (§1.5): (h^2/4) C^T diag(m) C o cos(phi_j - phi_k) + J, couplings m^T B
-        Mm = self._Mbuf
-        blk = Mm[2:, 2:]
-        np.multiply.outer(c, c, out=blk)
-        blk += np.multiply.outer(s, s)
-        blk *= self.Mc
-        blk[self._diagN] += self.J
-        Mm[0, 0] = Mm[1, 1] = self.M_tot
-        Mm[0, 1] = Mm[1, 0] = 0.0
-        Mm[0, 2:] = -0.5 * h * self.Ctm * s
-        Mm[1, 2:] = 0.5 * h * self.Ctm * c
-        Mm[2:, 0] = Mm[0, 2:]
-        Mm[2:, 1] = Mm[1, 2:]
-        _, acc, info = lapack.dposv(Mm, R, lower=0, overwrite_a=1, overwrite_b=1)
-        if info != 0 or not np.all(np.isfinite(acc)):
-            raise ChainBlowUp(f"mass-matrix solve failed at t = {t:.6g} s (info {info})")
-        dy = np.empty_like(y)
-        dy[:nq] = y[nq:2 * nq]
-        dy[nq:2 * nq] = acc
-        if self.hill:
-            dy[self.i_lc:self.i_en] = vc
-        dy[self.i_en] = -float(M_mus @ psid)      # muscle power into the body
-        dy[self.i_en + 1] = -P_fluid              # power dissipated into the water
-        dy[self.i_en + 2] = float(M_damp @ psid)  # power dissipated by body viscosity
+        """dy/dt at one state (for scipy's ``solve_ivp`` and tests); raises :class:`ChainBlowUp`
+        when the result is not finite."""
+        dy = self.ensemble.rhs(np.array([[float(t)]]), y[None, None, :])[0, 0]
+        if not np.all(np.isfinite(dy)):
+            raise ChainBlowUp(f"right-hand side not finite at t = {float(t):.6g} s")
         return dy
 
     def rhs_stages(self, t: Array, Y: Array) -> Array:
-        """dy/dt at several states at once: ``t`` (k,), ``Y`` (k, n_state) -> (k, n_state).
-
-        The same equations as :meth:`rhs` (tested equal), batched over the k states so that an
-        implicit Runge-Kutta stepper evaluates all its stages in one call.
-        """
-        self.nfev += Y.shape[0]
-        N, h, nq = self.N, self.h, self.nq
-        p = self.p
-        k = Y.shape[0]
-        phi = Y[:, 2:nq]
-        om = Y[:, nq + 2:2 * nq]
-        c, s = np.cos(phi), np.sin(phi)
-        om2 = om * om
-        B4 = np.empty((4, k, N))
-        np.multiply(om, s, out=B4[0])
-        np.multiply(om, c, out=B4[1])
-        np.multiply(om2, c, out=B4[2])
-        np.multiply(om2, s, out=B4[3])
-        P4 = B4 @ self._hCT                       # (h/2) C (.)  (§1.2)
-        vx = Y[:, nq:nq + 1] - P4[0]              # link-centre velocities (k, N)
-        vy = Y[:, nq + 1:nq + 2] + P4[1]
-        psi = phi[:, 1:] - phi[:, :-1]
-        psid = om[:, 1:] - om[:, :-1]
-        j0 = self._j0
-        caf = np.broadcast_to(self.calcium.caf_value(t), (k, 2 * self.n_act))
-        n = self.n_act
-        if self.hill:
-            Lm = self._muscle_lengths(psi[:, j0:])              # L then R (Eqs. 7-8)
-            lc = Y[:, self.i_lc:self.i_en]
-            hl = mus.hill(Lm, lc, caf, p)
-            P, vc = hl["P"], hl["vc"]
-            f_act = self._cA2 * (P / p.P0_mN_mm2)  # §3.4
-        else:
-            f_act = self._cA2 * caf
-        fL = np.zeros((k, N - 1))
-        fR = np.zeros((k, N - 1))
-        fL[:, j0:] = f_act[:, :n]
-        fR[:, j0:] = f_act[:, n:]
-        M_mus, M_damp, Mj = self._moments(fL, fR, psi, psid)
-        dM = np.empty((k, N))
-        dM[:, 0] = Mj[:, 0]
-        np.subtract(Mj[:, 1:], Mj[:, :-1], out=dM[:, 1:-1])
-        dM[:, -1] = -Mj[:, -1]
-        m = self.m
-        G2 = np.empty((2, k, N))                  # g = h W - m alpha
-        if self.fluid:
-            Wx, Wy = taylor_force(vx, vy, c, s, self.radius, p.rho_f_kg_m3, p.mu_f_Pa_s,
-                                  p.C_D, p.C_T, p.vn_eps_m_s)
-            P_fluid = h * (np.einsum("ij,ij->i", Wx, vx) + np.einsum("ij,ij->i", Wy, vy))
-            np.multiply(h, Wx, out=G2[0])
-            np.multiply(h, Wy, out=G2[1])
-            G2[0] += m * P4[2]
-            G2[1] += m * P4[3]
-        else:
-            P_fluid = np.zeros(k)
-            np.multiply(m, P4[2], out=G2[0])
-            np.multiply(m, P4[3], out=G2[1])
-        CG = G2 @ self.C                          # C^T g, (2, k, N)
-        R = np.empty((k, nq))
-        R[:, 0] = G2[0].sum(axis=1)
-        R[:, 1] = G2[1].sum(axis=1)
-        R[:, 2:] = 0.5 * h * (c * CG[1] - s * CG[0]) + dM
-        # mass matrix (§1.5), one per state
-        Mm = np.empty((k, nq, nq))
-        blk = Mm[:, 2:, 2:]
-        np.multiply(c[:, :, None], c[:, None, :], out=blk)
-        blk += s[:, :, None] * s[:, None, :]
-        blk *= self.Mc
-        blk[:, self._diagN[0], self._diagN[1]] += self.J
-        Mm[:, 0, 0] = Mm[:, 1, 1] = self.M_tot
-        Mm[:, 0, 1] = Mm[:, 1, 0] = 0.0
-        Mm[:, 0, 2:] = Mm[:, 2:, 0] = -0.5 * h * self.Ctm * s
-        Mm[:, 1, 2:] = Mm[:, 2:, 1] = 0.5 * h * self.Ctm * c
-        acc = np.empty((k, nq))
-        for i in range(k):      # Cholesky solves: small k (stages), cheaper than a batched LU
-            _, acc[i], info = lapack.dposv(Mm[i], R[i], lower=0, overwrite_a=1, overwrite_b=1)
-            if info != 0:
-                raise ChainBlowUp(f"mass-matrix solve failed at t = {t[i]:.6g} s (info {info})")
-        if not np.all(np.isfinite(acc)):
-            raise ChainBlowUp(f"state not finite at t = {t[0]:.6g} s")
-        dy = np.empty_like(Y)
-        dy[:, :nq] = Y[:, nq:2 * nq]
-        dy[:, nq:2 * nq] = acc
-        if self.hill:
-            dy[:, self.i_lc:self.i_en] = vc
-        dy[:, self.i_en] = -np.einsum("ij,ij->i", M_mus, psid)   # muscle power into the body
-        dy[:, self.i_en + 1] = -P_fluid                            # power into the water
-        dy[:, self.i_en + 2] = np.einsum("ij,ij->i", M_damp, psid)  # viscous dissipation
-        return dy
+        """dy/dt at several states of this case: ``t`` (S,), ``Y`` (S, n) -> (S, n)."""
+        return self.ensemble.rhs(np.asarray(t, dtype=float)[None, :], Y[None])[0]
 
     def rhs_reference(self, t: float, y: Array) -> Array:
         """Readable right-hand side built from :meth:`joint_terms` (tests compare :meth:`rhs`)."""
@@ -488,92 +366,20 @@ class Chain:
         R[0] = gx.sum()
         R[1] = gy.sum()
         R[2:] = 0.5 * h * (-s * (gx @ self.C) + c * (gy @ self.C)) + dM
-        Mm = self.mass_matrix(phi)
-        _, acc, info = lapack.dposv(Mm, R, lower=0, overwrite_a=1, overwrite_b=0)
-        if info != 0 or not np.all(np.isfinite(acc)):
-            raise ChainBlowUp(f"mass-matrix solve failed at t = {t:.6g} s (info {info})")
+        acc = np.linalg.solve(self.mass_matrix(phi), R)
         dy = np.empty_like(y)
         dy[:nq] = qd
         dy[nq:2 * nq] = acc
         psid = jt["psid"]
         if self.hill:
             dy[self.i_lc:self.i_en] = jt["vc"]
-        P_mus = -float(jt["M_mus"] @ psid)
-        P_damp = float(jt["M_damp"] @ psid)
-        dy[self.i_en] = P_mus                     # muscle work done on the body
-        dy[self.i_en + 1] = -P_fluid              # energy dissipated into the water
-        dy[self.i_en + 2] = P_damp                # energy dissipated by body viscosity
+        dy[self.i_en] = -float(jt["M_mus"] @ psid)      # muscle work done on the body
+        dy[self.i_en + 1] = -P_fluid                    # energy dissipated into the water
+        dy[self.i_en + 2] = float(jt["M_damp"] @ psid)  # energy dissipated by body viscosity
         return dy
 
-    # ---- structured Jacobian ------------------------------------------------------------------
-    def joint_derivatives(self, t: float | Array, Y: Array) -> dict[str, Array]:
-        """The stiff, muscle-regime-dependent Jacobian entries at k states (batched).
-
-        ``t`` (k,) and ``Y`` (k, n_state) -> arrays with a leading axis k:
-        ``dM_dpsi`` (k, N-1): d(joint moment)/d(psi) (springs and muscles);
-        ``dMj_dlc`` (k, 2 n_act): d(moment at the muscle's joint)/d(l_c);
-        ``dvc_dpsi``, ``dvc_dlc`` (k, 2 n_act): derivatives of the CE velocity (Hill only).
-        Joint-space derivatives: :meth:`jac` and :class:`StageNewton` scatter them.
-        """
-        N, h, nq = self.N, self.h, self.nq
-        p = self.p
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        Y = np.atleast_2d(Y)
-        phi = Y[:, 2:nq]
-        psi = phi[:, 1:] - phi[:, :-1]
-        psid = Y[:, nq + 3:2 * nq] - Y[:, nq + 2:2 * nq - 1]
-        dR, dL, _dRd, _dLd, LR, LL = self.strains(psi, psid)
-        act = self.active
-        n = self.n_act
-        k = Y.shape[0]
-        fL = np.zeros((k, N - 1))
-        fR = np.zeros((k, N - 1))
-        cA = self.force_scale * self.area_act
-        dfL_dD = np.zeros((k, N - 1))
-        dfR_dD = np.zeros((k, N - 1))
-        out: dict[str, Array] = {}
-        caf = np.broadcast_to(self.calcium.caf_value(t), (k, 2 * n))
-        if self.hill:
-            lc = Y[:, self.i_lc:self.i_en]
-            Lm = p.Lm0_mm * (1.0 + np.concatenate([dL[:, act], dR[:, act]], axis=1))
-            hl = mus.hill(Lm, lc, caf, p, derivatives=True)
-            chi = hl["P"] / p.P0_mN_mm2
-            dP_dDelta = hl["dP_dLm"] * p.Lm0_mm
-            fL[:, act], fR[:, act] = cA * chi[:, :n], cA * chi[:, n:]
-            dchi_dD = dP_dDelta / p.P0_mN_mm2
-            dfL_dD[:, act], dfR_dD[:, act] = cA * dchi_dD[:, :n], cA * dchi_dD[:, n:]
-            dchi_dlc = hl["dP_dlc"] / p.P0_mN_mm2
-        else:
-            fL[:, act], fR[:, act] = cA * caf[:, :n], cA * caf[:, n:]
-        dDL_dpsi = LL / h
-        dDR_dpsi = -LR / h
-        if self.exact:
-            c2, s2 = np.cos(0.5 * psi), np.sin(0.5 * psi)
-            dLR = -0.5 * self.w * s2 + 0.25 * h * c2
-            dLL = -0.5 * self.w * s2 - 0.25 * h * c2
-            GL = fL + self.k * dL
-            GR = fR + self.k * dR
-            out["dM_dpsi"] = ((self.k * dDL_dpsi + dfL_dD * dDL_dpsi) * LL + GL * dLL
-                              - (self.k * dDR_dpsi + dfR_dD * dDR_dpsi) * LR - GR * dLR)
-            out["dM_dpsid"] = self.gam * (LL**2 + LR**2) / h
-            dM_dfL, dM_dfR = LL, -LR
-        else:   # study Eq. 11 (continuum: tension_h = 0)
-            th = self._tension_h
-            dM_dfL = self.w - th * psi
-            dM_dfR = -self.w - th * psi
-            out["dM_dpsi"] = (self.EI / h - th * (fL + fR)
-                              + dM_dfL * dfL_dD * dDL_dpsi + dM_dfR * dfR_dD * dDR_dpsi)
-            out["dM_dpsid"] = np.broadcast_to(self.damp / h, (k, N - 1))
-        if self.hill:
-            out["dMj_dlc"] = np.concatenate([dM_dfL[:, act] * cA * dchi_dlc[:, :n],
-                                             dM_dfR[:, act] * cA * dchi_dlc[:, n:]], axis=1)
-            out["dvc_dlc"] = hl["dvc_dlc"]
-            out["dvc_dpsi"] = hl["dvc_dP"] * dP_dDelta * np.concatenate(
-                [dDL_dpsi[:, act], dDR_dpsi[:, act]], axis=1)
-        return out
-
     def jac(self, t: float, y: Array) -> Array:
-        """Jacobian of :meth:`rhs` keeping the stiff couplings exactly (docs/model-choices.md).
+        """The structured Jacobian (:meth:`ChainEnsemble.jacobian`) as a dense matrix.
 
         Kept: d(qdot)/dqdot = I; the joint spring, dashpot and muscle-force terms of the
         generalised forces (tridiagonal in the link angles), premultiplied by M(q)^-1; the water
@@ -582,78 +388,8 @@ class Chain:
         angle derivatives. A simplified Newton iteration only needs an approximate Jacobian;
         accuracy is controlled by the error estimate.
         """
-        return self._jac_and_MD(t, y)[0]
-
-    def _jac_and_MD(self, t: float, y: Array) -> tuple[Array, Array]:
-        """:meth:`jac` and M(q)^-1 D^T (nq, N-1), which :class:`StageNewton` keeps."""
-        nq = self.nq
-        q, qd = y[:nq], y[nq:2 * nq]
-        phi, om = q[2:], qd[2:]
-        d = self.joint_derivatives(t, y)
-        Mphi, Minv = self.inverse_mass(phi, t)
-        MD = Mphi[:, 1:] - Mphi[:, :-1]                           # M^-1 D^T, (nq, N-1)
-        Jm = np.zeros((self.n_state, self.n_state))
-        Jm[:nq, nq:2 * nq] = np.eye(nq)
-        # d(Delta M)/d(phi) = -D^T diag(dM/dpsi) D,  psi = D phi
-        Jm[nq:2 * nq, 2:nq] = -_scatter_D(MD * d["dM_dpsi"][0])
-        Jm[nq:2 * nq, nq + 2:2 * nq] = -_scatter_D(MD * d["dM_dpsid"][0])
-        if self.fluid:
-            Jm[nq:2 * nq, nq:2 * nq] += Minv @ self._fluid_dR_dqd(phi, om, qd)
-        if self.hill:
-            jidx = np.concatenate([self.active, self.active])
-            cols = np.arange(self.i_lc, self.i_en)
-            Jm[nq:2 * nq, cols] = -MD[:, jidx] * d["dMj_dlc"][0]
-            Jm[cols, cols] = d["dvc_dlc"][0]
-            dv_dpsi = d["dvc_dpsi"][0]
-            Jm[cols, 2 + jidx] = -dv_dpsi                       # psi_j = phi_{j+1} - phi_j
-            Jm[cols, 3 + jidx] = dv_dpsi
-        return Jm, MD
-
-    def inverse_mass(self, phi: Array, t: float = float("nan")) -> tuple[Array, Array]:
-        """M(q)^-1 (nq, nq) and its angle columns M^-1[:, 2:] (Cholesky inverse)."""
-        Mm = self.mass_matrix(phi)
-        c_fac, info = lapack.dpotrf(Mm, lower=0)
-        Minv, info2 = lapack.dpotri(c_fac, lower=0)
-        if info != 0 or info2 != 0:
-            raise ChainBlowUp(f"mass matrix not positive definite at t = {t:.6g} s")
-        Minv = np.triu(Minv) + np.triu(Minv, 1).T
-        return Minv[:, 2:], Minv
-
-    def _fluid_dR_dqd(self, phi: Array, om: Array, qd: Array) -> Array:
-        """d R / d qdot of the water forces (nq x nq): sum_i h G_i^T (dW_i/dv_i) G_i (§2)."""
-        p, h, N = self.p, self.h, self.N
-        c, s = np.cos(phi), np.sin(phi)
-        vx = qd[0] - 0.5 * h * ((om * s) @ self.C.T)
-        vy = qd[1] + 0.5 * h * ((om * c) @ self.C.T)
-        v_t = vx * c + vy * s
-        v_n = -vx * s + vy * c
-        r = self.radius
-        eps = max(p.vn_eps_m_s, 1e-9)                 # keep the derivative finite at v_n = 0
-        a = np.sqrt(v_n * v_n + eps * eps)
-        root = np.sqrt(p.rho_f_kg_m3 * r * p.mu_f_Pa_s * a)
-        da = v_n / a                                   # d|v_n|/dv_n
-        dFn_dvn = (p.C_D * p.rho_f_kg_m3 * r * (a + da * v_n)
-                   + np.sqrt(8.0) * root * (1.0 + 0.5 * da * v_n / a))
-        dFt_dvt = p.C_T * np.sqrt(2.0) * root
-        dFt_dvn = p.C_T * np.sqrt(2.0) * root * 0.5 * da / a * v_t
-        # dW/dv = -(dFn/dvn) n n^T - (dFt/dvt) tau tau^T - (dFt/dvn) tau n^T
-        nx, ny, tx, ty = -s, c, c, s
-        Wxx = -(dFn_dvn * nx * nx + dFt_dvt * tx * tx + dFt_dvn * tx * nx)
-        Wxy = -(dFn_dvn * nx * ny + dFt_dvt * tx * ty + dFt_dvn * tx * ny)
-        Wyx = -(dFn_dvn * ny * nx + dFt_dvt * ty * tx + dFt_dvn * ty * nx)
-        Wyy = -(dFn_dvn * ny * ny + dFt_dvt * ty * ty + dFt_dvn * ty * ny)
-        Gx = np.zeros((N, self.nq))
-        Gy = np.zeros((N, self.nq))
-        Gx[:, 0] = 1.0
-        Gy[:, 1] = 1.0
-        Gx[:, 2:] = -0.5 * h * self.C * s[None, :]
-        Gy[:, 2:] = 0.5 * h * self.C * c[None, :]
-        return h * (Gx.T @ (Wxx[:, None] * Gx + Wxy[:, None] * Gy)
-                    + Gy.T @ (Wyx[:, None] * Gx + Wyy[:, None] * Gy))
-
-    def factor(self, W: Array) -> StructuredLU:
-        """Factorise W = c I - J (real or complex) for J of the structure :meth:`jac` returns."""
-        return StructuredLU(W, self.nq, self.i_lc, self.i_en)
+        J = self.ensemble.jacobian(np.array([float(t)]), y[None, :])
+        return dense_jacobian(self, {k: v[0] for k, v in J.items()})
 
     # ---- output helpers ---------------------------------------------------------------------
     def k_eff_min(self, q: Array, t: float, lc: Array) -> float:
@@ -669,148 +405,330 @@ class Chain:
         return self.EI - self._keff_tension * (fL + fR)
 
 
-class StructuredLU:
-    """Solve W x = r for W = c I - J with the block structure of :meth:`Chain.jac`.
+def dense_jacobian(ch: Chain, J: dict[str, Array]) -> Array:
+    """Assemble the dense (n_state, n_state) Jacobian of one case from the parts that
+    :meth:`ChainEnsemble.jacobian` returns (for tests and scipy; the solver uses the parts)."""
+    nq = ch.nq
+    MD = J["MD"]
+    Jm = np.zeros((ch.n_state, ch.n_state))
+    Jm[:nq, nq:2 * nq] = np.eye(nq)
+    # d(Delta M)/d(phi) = -D^T diag(dM/dpsi) D,  psi = D phi
+    Jm[nq:2 * nq, 2:nq] = -scatter_D(MD * J["dM_dpsi"])
+    Jm[nq:2 * nq, nq:2 * nq] = J["J_vv"]
+    if ch.hill:
+        jidx = np.concatenate([ch.active, ch.active])
+        cols = np.arange(ch.i_lc, ch.i_en)
+        Jm[nq:2 * nq, cols] = -MD[:, jidx] * J["dMj_dlc"]
+        Jm[cols, cols] = J["dvc_dlc"]
+        dv_dpsi = J["dvc_dpsi"]
+        Jm[cols, 2 + jidx] = -dv_dpsi                       # psi_j = phi_{j+1} - phi_j
+        Jm[cols, 3 + jidx] = dv_dpsi
+    return Jm
 
-    Blocks (q, v = qdot, l = CE lengths, e = energy quadratures)::
 
-        [ cI    -I     0     0 ]
-        [ W_vq  W_vv   W_vl  0 ]
-        [ W_lq  0      W_ll  0 ]     (W_ll diagonal)
-        [ 0     0      0     cI]
+class ChainEnsemble:
+    """The dynamics of K cases of one structure (:attr:`Chain.structure`), batched.
 
-    (BDF's I - c J has a, -beta = 1, -c in the first block row.)
-    Eliminating x_v = (a x_q - r_q)/beta and x_l = W_ll^-1 (r_l - W_lq x_q) leaves one dense
-    (N+2) x (N+2) system S x_q = ..., S = W_vq + (a/beta) W_vv - W_vl W_ll^-1 W_lq, instead of an LU of
-    the full (2N+4+n_l+3)-sized matrix.
+    Per-case constants are stacked with a leading case axis and a broadcast state axis:
+    shape (K, 1, ...). Every method takes ``idx``, the cases (indices into the ensemble) that the
+    leading axis of its arguments holds (default: all, in order).
     """
 
-    def __init__(self, W: Array, nq: int, i_lc: int, i_en: int) -> None:
-        self.nq, self.i_lc, self.i_en = nq, i_lc, i_en
-        # row q reads a x_q - beta x_v = r_q (a = c, beta = 1 for c I - J; a = 1, beta = c for
-        # BDF's I - c J)
-        a, beta = W[0, 0], -W[0, nq]
-        self.a, self.beta = a, beta
-        v = slice(nq, 2 * nq)
-        lsl = slice(i_lc, i_en)
-        self.W_vv = W[v, v] / beta
-        S = W[v, :nq] + a * self.W_vv
-        if i_en > i_lc:
-            self.W_vl = W[v, lsl]
-            self.W_lq = W[lsl, :nq]
-            self.w_ll = np.diagonal(W[lsl, lsl]).copy()
-            S = S - (self.W_vl / self.w_ll[None, :]) @ self.W_lq
-        self.lu = lu_factor(S, check_finite=False)
+    def __init__(self, chains: list[Chain]) -> None:
+        if not chains:
+            raise ValueError("an ensemble needs at least one case")
+        ch0 = chains[0]
+        for ch in chains[1:]:
+            if ch.structure != ch0.structure:
+                raise ValueError("cases of different structure (N, muscle model, moment form, "
+                                 "Hill constants, ...) cannot share an ensemble")
+        self.chains = chains
+        self.K = len(chains)
+        self.p0 = ch0.p
+        for name in ("N", "h", "nq", "hill", "fluid", "exact", "j0", "n_act", "active", "i_lc",
+                     "i_en", "n_state", "n_lc", "C"):
+            setattr(self, name, getattr(ch0, name))
+        self._hCT = 0.5 * self.h * self.C.T
+        self.vn_eps = ch0.p.vn_eps_m_s
+        stacked: dict[str, Any] = {}
+        for key, v0 in ch0.consts.items():
+            if key in ("link_m", "exact"):
+                stacked[key] = v0
+                continue
+            arr = np.stack([np.asarray(ch.consts[key], dtype=float) for ch in chains])
+            if arr.ndim == 1 and key != "M_tot":
+                arr = arr[:, None]                  # a scalar per case: (K, 1, 1)
+            stacked[key] = arr.reshape(self.K, 1, *arr.shape[1:])          # (K, 1, ...)
+        self._consts = stacked
+        self._cache: dict[bytes, dict[str, Any]] = {}
+        # calcium: one flat table of every case's Hermite coefficients
+        tables = [ch.calcium for ch in chains]
+        self._tables = tables
+        self._calcium_stacked = all(isinstance(tb, mus.CalciumTable) for tb in tables) and \
+            len({tb.n_per_cycle for tb in tables}) == 1
+        if self._calcium_stacked:
+            base = np.cumsum([0] + [tb._coef.shape[1] for tb in tables[:-1]])
+            self._coef = np.concatenate([tb._coef for tb in tables], axis=1)
+            self._npc = tables[0].n_per_cycle
+            cal = {"f": np.array([tb.f for tb in tables]).reshape(self.K, 1, 1),
+                   "offset": np.stack([tb.offset for tb in tables])[:, None, :],
+                   "n_tab": np.array([tb.n_tab for tb in tables], dtype=float
+                                     ).reshape(self.K, 1, 1),
+                   "row0": np.stack([b + tb._row0 for b, tb in zip(base, tables, strict=True)]
+                                    )[:, None, :]}
+            self._consts.update({"cal_" + k: v for k, v in cal.items()})
 
-    def solve(self, r: Array) -> Array:
-        nq, i_lc, i_en = self.nq, self.i_lc, self.i_en
-        r_q, r_v = r[:nq], r[nq:2 * nq]
-        rhs = r_v + self.W_vv @ r_q
-        has_l = i_en > i_lc
-        if has_l:
-            r_l = r[i_lc:i_en]
-            rhs = rhs - self.W_vl @ (r_l / self.w_ll)
-        x = np.empty_like(r, dtype=np.result_type(r, self.W_vv))
-        x_q = lu_solve(self.lu, rhs, check_finite=False)
-        x[:nq] = x_q
-        x[nq:2 * nq] = (self.a * x_q - r_q) / self.beta
-        if has_l:
-            x[i_lc:i_en] = (r_l - self.W_lq @ x_q) / self.w_ll
-        x[i_en:] = r[i_en:] / self.a
-        return x
+    # ---- per-case constants of a subset ---------------------------------------------------------
+    def consts(self, idx: Array | None) -> dict[str, Any]:
+        if idx is None or (len(idx) == self.K and np.array_equal(idx, np.arange(self.K))):
+            return self._consts
+        key = np.asarray(idx, dtype=np.int64).tobytes()
+        c = self._cache.get(key)
+        if c is None:
+            if len(self._cache) > 64:
+                self._cache.clear()
+            c = {k: (v[idx] if isinstance(v, np.ndarray) else v) for k, v in self._consts.items()}
+            self._cache[key] = c
+        return c
 
+    def caf(self, t: Array, idx: Array | None, c: dict[str, Any]) -> Array:
+        """CaF (K, S, 2 n_act) of every muscle at times ``t`` (K, S) (§3.2)."""
+        if not self._calcium_stacked:
+            ids = range(self.K) if idx is None else idx
+            return np.stack([np.broadcast_to(self._tables[i].caf_value(t[j]),
+                                             (t.shape[1], 2 * self.n_act))
+                             for j, i in enumerate(ids)])
+        # the same arithmetic as CalciumTable._coefficients, per case
+        npc = self._npc
+        x = (c["cal_f"] * t[..., None] + c["cal_offset"]) * npc
+        n_tab = c["cal_n_tab"]
+        past = x >= n_tab
+        if past.any():                                               # periodic orbit afterwards
+            x = np.where(past, n_tab - npc + np.mod(x - n_tab, npc), x)
+        i = np.floor(x)
+        tt = x - i
+        idx_tab = i.astype(np.int64)
+        rest = x < 0.0
+        if rest.any():                          # still at rest: the class's all-zero interval
+            idx_tab = np.where(rest, c["cal_n_tab"].astype(np.int64), idx_tab)
+        idx_tab += c["cal_row0"]
+        c0, c1, c2, c3 = self._coef[:, idx_tab]
+        return ((c3 * tt + c2) * tt + c1) * tt + c0
 
-class FrozenJacobian:
-    """Jacobian of :meth:`Chain.jac` plus the parts :class:`StageNewton` keeps frozen."""
+    # ---- the right-hand side (§1.5 reduced equations, §1.3 moments, §3 muscles, §2 water) ------
+    def rhs(self, t: Array, Y: Array, idx: Array | None = None) -> Array:
+        """dy/dt for ``t`` (K, S) and ``Y`` (K, S, n_state) -> (K, S, n_state).
 
-    def __init__(self, dense: Array, MD: Array, J_vv: Array) -> None:
-        self.dense, self.MD, self.J_vv = dense, MD, J_vv
+        A case whose state has blown up gets non-finite rows (no exception: its batch-mates go
+        on); the caller decides what that means."""
+        c = self.consts(idx)
+        _N, h, nq = self.N, self.h, self.nq
+        p = self.p0
+        phi = Y[..., 2:nq]
+        om = Y[..., nq + 2:2 * nq]
+        cs, sn = np.cos(phi), np.sin(phi)
+        om2 = om * om
+        B4 = np.stack([om * sn, om * cs, om2 * cs, om2 * sn])         # (4, K, S, N)
+        P4 = B4 @ self._hCT                                            # (h/2) C (.)  (§1.2)
+        vx = Y[..., nq:nq + 1] - P4[0]                                 # link-centre velocities
+        vy = Y[..., nq + 1:nq + 2] + P4[1]
+        psi = phi[..., 1:] - phi[..., :-1]
+        psid = om[..., 1:] - om[..., :-1]
+        j0 = self.j0
+        n = self.n_act
+        caf = self.caf(t, idx, c)
+        if self.hill:
+            Lm = muscle_lengths(psi[..., j0:], p.Lm0_mm, c["two_w_h_act"])   # Eqs. 7-8
+            hl = mus.hill(Lm, Y[..., self.i_lc:self.i_en], caf, p)
+            vc = hl["vc"]
+            f_act = c["cA2"] * (hl["P"] / p.P0_mN_mm2)                        # §3.4
+        else:
+            f_act = c["cA2"] * caf
+        fL = np.zeros(psi.shape)
+        fR = np.zeros(psi.shape)
+        fL[..., j0:] = f_act[..., :n]
+        fR[..., j0:] = f_act[..., n:]
+        M_mus, M_el, M_damp = joint_moments(fL, fR, psi, psid, c)
+        Mj = M_mus + M_el + M_damp
+        dM = np.empty(phi.shape)
+        dM[..., 0] = Mj[..., 0]
+        np.subtract(Mj[..., 1:], Mj[..., :-1], out=dM[..., 1:-1])
+        dM[..., -1] = -Mj[..., -1]
+        m = c["m"]
+        # g = h W - m alpha, alpha = -(h/2) C (om^2 tau)
+        if self.fluid:
+            Wx, Wy = taylor_force(vx, vy, cs, sn, c["radius"], c["rho_f"], c["mu_f"],
+                                  c["C_D"], c["C_T"], self.vn_eps)
+            P_fluid = h * (np.einsum("...i,...i->...", Wx, vx)
+                           + np.einsum("...i,...i->...", Wy, vy))
+            G2 = np.stack([h * Wx + m * P4[2], h * Wy + m * P4[3]])
+        else:
+            P_fluid = np.zeros(phi.shape[:-1])
+            G2 = np.stack([m * P4[2], m * P4[3]])
+        CG = G2 @ self.C                                               # C^T g
+        R = np.empty((*phi.shape[:-1], nq))
+        R[..., 0] = G2[0].sum(axis=-1)
+        R[..., 1] = G2[1].sum(axis=-1)
+        R[..., 2:] = 0.5 * h * (cs * CG[1] - sn * CG[0]) + dM
+        Mm = mass_matrix(cs, sn, c)                                    # (K, S, nq, nq)
+        acc = _solve_stack(Mm, R)
+        dy = np.empty_like(Y)
+        dy[..., :nq] = Y[..., nq:2 * nq]
+        dy[..., nq:2 * nq] = acc
+        if self.hill:
+            dy[..., self.i_lc:self.i_en] = vc
+        dy[..., self.i_en] = -np.einsum("...i,...i->...", M_mus, psid)     # muscle power in
+        dy[..., self.i_en + 1] = -P_fluid                                  # power into water
+        dy[..., self.i_en + 2] = np.einsum("...i,...i->...", M_damp, psid)  # viscous loss
+        return dy
 
+    # ---- the Jacobian's parts ---------------------------------------------------------------------
+    def joint_derivatives(self, t: Array, Y: Array, idx: Array | None = None,
+                          ) -> dict[str, Array]:
+        """The stiff, muscle-regime-dependent Jacobian entries at ``t`` (K, S), ``Y`` (K, S, n):
 
-class StageNewton:
-    """Newton linear algebra for Radau IIA with the muscle terms exact per stage and iteration.
-
-    The Newton matrix of the collocation system, scaled by (h A)^-1, is
-    ``(h A)^-1 (x) I - blockdiag(J_1, J_2, J_3)`` with J_i the Jacobian at stage i. The muscle
-    terms of J_i (joint stiffness dM/dpsi, dM/dl_c, the CE rows) switch with the Hill regime
-    (SE slack/taut, force-velocity branch and cap) within milliseconds, so they are rebuilt at
-    every stage from the current iterate (:meth:`Chain.joint_derivatives`); M(q)^-1, the
-    dashpots and the water terms are frozen at the last Jacobian evaluation. Eliminating the
-    velocities (dv = (hA)^-1 dq - R_q) and the CE lengths (per muscle a 3x3 system over the
-    stages) leaves one dense (3 (N+2))^2 system in the coordinate increments.
-    """
-
-    per_iteration = True
-
-    def __init__(self, chain: Chain) -> None:
-        self.chain = chain
-        self.nlu = 0
-
-    def jac(self, t: float, y: Array) -> FrozenJacobian:
-        ch = self.chain
-        nq = ch.nq
-        dense, MD = ch._jac_and_MD(t, y)
-        return FrozenJacobian(dense, MD, dense[nq:2 * nq, nq:2 * nq])
-
-    def error_lu(self, J: FrozenJacobian, c: float) -> StructuredLU:
-        self.nlu += 1
-        return self.chain.factor(c * np.eye(J.dense.shape[0]) - J.dense)
-
-    def stage_system(self, J: FrozenJacobian, h: float, t: Array, Y: Array) -> _StageSystem:
-        self.nlu += 1
-        return _StageSystem(self.chain, J, h, t, Y)
-
-
-class _StageSystem:
-    def __init__(self, ch: Chain, J: FrozenJacobian, h: float, t: Array, Y: Array) -> None:
-        nq, N = ch.nq, ch.N
-        self.ch, self.J = ch, J
-        Ah = A_INV / h                                            # (h A)^-1
-        self.Ah, self.hA = Ah, h * A
-        d = ch.joint_derivatives(t, Y)
-        cdiag = np.zeros((3, 3, N - 1))
-        cdiag[np.arange(3), np.arange(3)] = d["dM_dpsi"]
-        if ch.hill:
-            n = ch.n_act
-            # per muscle m: K_m = ((hA)^-1 - diag_i(dvc/dlc at stage i))^-1
-            Km = np.broadcast_to(Ah, (2 * n, 3, 3)).copy()
-            Km[:, np.arange(3), np.arange(3)] -= d["dvc_dlc"].T
-            self.K = np.linalg.inv(Km)                            # (2n, 3, 3)
-            self.e, self.g = d["dMj_dlc"], d["dvc_dpsi"]          # (3, 2n)
-            w = self.e[:, None, :] * np.moveaxis(self.K, 0, -1) * self.g[None, :, :]  # (3,3,2n)
-            cdiag[:, :, ch.active] += w[..., :n] + w[..., n:]
-        # S_ij = (Ah Ah)_ij I - Ah_ij J_vv + M^-1 D^T diag(c_ij) D  (coordinates q, 3 stages)
-        S = -Ah[:, :, None, None] * J.J_vv                        # (3, 3, nq, nq)
-        S[:, :, np.arange(nq), np.arange(nq)] += (Ah @ Ah)[:, :, None]
-        S[..., 2:] += _scatter_D(J.MD * cdiag[:, :, None, :])
-        S = S.transpose(0, 2, 1, 3)
-        self.lu = lu_factor(S.reshape(3 * nq, 3 * nq), check_finite=False)
-
-    def _scatter_muscles(self, x: Array) -> Array:
-        """Sum left and right muscle values (..., 2n) onto the joints (..., N-1)."""
-        ch = self.ch
-        out = np.zeros((*x.shape[:-1], ch.N - 1))
-        n = ch.n_act
-        out[..., ch.active] = x[..., :n] + x[..., n:]
+        ``dM_dpsi``, ``dM_dpsid`` (K, S, N-1): d(joint moment)/d(psi, psi_dot);
+        ``dMj_dlc`` (K, S, 2 n_act): d(moment at the muscle's joint)/d(l_c);
+        ``dvc_dpsi``, ``dvc_dlc`` (K, S, 2 n_act): derivatives of the CE velocity (Hill only).
+        """
+        c = self.consts(idx)
+        _N, h, nq = self.N, self.h, self.nq
+        p = self.p0
+        phi = Y[..., 2:nq]
+        psi = phi[..., 1:] - phi[..., :-1]
+        psid = Y[..., nq + 3:2 * nq] - Y[..., nq + 2:2 * nq - 1]
+        w, k = c["w"], c["k"]
+        dR, dL, _dRd, _dLd, LR, LL = strains(psi, psid, w, c["two_w_h"], h)
+        j0, n = self.j0, self.n_act
+        cA = c["cA2"]
+        caf = self.caf(t, idx, c)
+        fL = np.zeros(psi.shape)
+        fR = np.zeros(psi.shape)
+        dfL_dD = np.zeros(psi.shape)
+        dfR_dD = np.zeros(psi.shape)
+        out: dict[str, Array] = {}
+        if self.hill:
+            lc = Y[..., self.i_lc:self.i_en]
+            Lm = p.Lm0_mm * (1.0 + np.concatenate([dL[..., j0:], dR[..., j0:]], axis=-1))
+            hl = mus.hill(Lm, lc, caf, p, derivatives=True)
+            f_act = cA * (hl["P"] / p.P0_mN_mm2)
+            dP_dDelta = hl["dP_dLm"] * p.Lm0_mm
+            df_dD = cA * (dP_dDelta / p.P0_mN_mm2)
+            dfL_dD[..., j0:], dfR_dD[..., j0:] = df_dD[..., :n], df_dD[..., n:]
+            dchi_dlc = hl["dP_dlc"] / p.P0_mN_mm2
+        else:
+            f_act = cA * caf
+        fL[..., j0:], fR[..., j0:] = f_act[..., :n], f_act[..., n:]
+        dDL_dpsi = LL / h
+        dDR_dpsi = -LR / h
+        if self.exact:
+            c2, s2 = np.cos(0.5 * psi), np.sin(0.5 * psi)
+            dLR = -0.5 * w * s2 + 0.25 * h * c2
+            dLL = -0.5 * w * s2 - 0.25 * h * c2
+            GL = fL + k * dL
+            GR = fR + k * dR
+            out["dM_dpsi"] = ((k * dDL_dpsi + dfL_dD * dDL_dpsi) * LL + GL * dLL
+                              - (k * dDR_dpsi + dfR_dD * dDR_dpsi) * LR - GR * dLR)
+            out["dM_dpsid"] = c["gam"] * (LL**2 + LR**2) / h
+            dM_dfL, dM_dfR = LL, -LR
+        else:   # study Eq. 11 (continuum: tension_h = 0)
+            th = c["tension_h"]
+            dM_dfL = w - th * psi
+            dM_dfR = -w - th * psi
+            out["dM_dpsi"] = (c["EI_h"] - th * (fL + fR)
+                              + dM_dfL * dfL_dD * dDL_dpsi + dM_dfR * dfR_dD * dDR_dpsi)
+            out["dM_dpsid"] = np.broadcast_to(c["damp_h"], psi.shape)
+        if self.hill:
+            out["dMj_dlc"] = np.concatenate([dM_dfL[..., j0:] * cA[..., :n] * dchi_dlc[..., :n],
+                                             dM_dfR[..., j0:] * cA[..., n:] * dchi_dlc[..., n:]],
+                                            axis=-1)
+            out["dvc_dlc"] = hl["dvc_dlc"]
+            out["dvc_dpsi"] = hl["dvc_dP"] * dP_dDelta * np.concatenate(
+                [dDL_dpsi[..., j0:], dDR_dpsi[..., j0:]], axis=-1)
         return out
 
-    def solve(self, R: Array) -> Array:
-        ch, J, Ah = self.ch, self.J, self.Ah
-        nq = ch.nq
-        R_q, R_v = R[:, :nq], R[:, nq:2 * nq]
-        rhs = R_v + Ah @ R_q - R_q @ J.J_vv.T
-        if ch.hill:
-            R_l = R[:, ch.i_lc:ch.i_en]
-            KR = np.einsum("mij,jm->im", self.K, R_l)             # sum_j K_ij R_l,j
-            rhs = rhs - self._scatter_muscles(self.e * KR) @ J.MD.T
-        X = lu_solve(self.lu, rhs.reshape(-1), check_finite=False).reshape(3, nq)
-        dZ = np.empty_like(R)
-        dZ[:, :nq] = X
-        dZ[:, nq:2 * nq] = Ah @ X - R_q
-        if ch.hill:
-            dpsi = X[:, 3:] - X[:, 2:-1]
-            jidx = np.concatenate([ch.active, ch.active])
-            u = R_l + self.g * dpsi[:, jidx]
-            dZ[:, ch.i_lc:ch.i_en] = np.einsum("mij,jm->im", self.K, u)
-        dZ[:, ch.i_en:] = self.hA @ R[:, ch.i_en:]
-        return dZ
+    def jacobian(self, t: Array, y: Array, idx: Array | None = None) -> dict[str, Array]:
+        """The structured Jacobian's parts at one state per case, ``t`` (K,), ``y`` (K, n):
+
+        ``Minv`` (K, nq, nq) = M(q)^-1, ``MD`` (K, nq, N-1) = M^-1 D^T, ``J_vv`` (K, nq, nq) =
+        d(qddot)/d(qdot) (dashpots and water), and the joint derivatives of
+        :meth:`joint_derivatives` at that state (K, ...). :func:`dense_jacobian` assembles one
+        case's dense matrix from them (what is kept and dropped: :meth:`Chain.jac`)."""
+        c = self.consts(idx)
+        nq = self.nq
+        d = {k: v[:, 0] for k, v in self.joint_derivatives(t[:, None], y[:, None, :], idx).items()}
+        phi = y[:, 2:nq]
+        cs, sn = np.cos(phi), np.sin(phi)
+        Mm = mass_matrix(cs, sn, {k: (v[:, 0] if isinstance(v, np.ndarray) else v)
+                                  for k, v in c.items() if k in ("Mc", "J", "M_tot", "hCtm")})
+        Minv = _inv_stack(Mm)
+        MD = Minv[:, :, 3:] - Minv[:, :, 2:-1]                      # M^-1 D^T, (K, nq, N-1)
+        J_vv = np.zeros((y.shape[0], nq, nq))
+        J_vv[:, :, 2:] = -scatter_D(MD * d["dM_dpsid"][:, None, :])
+        if self.fluid:
+            J_vv = J_vv + Minv @ self._fluid_dR_dqd(cs, sn, y[:, nq:2 * nq], c)
+        d.update({"Minv": Minv, "MD": MD, "J_vv": J_vv})
+        return d
+
+    def _fluid_dR_dqd(self, cs: Array, sn: Array, qd: Array, c: dict[str, Any]) -> Array:
+        """d R / d qdot of the water forces (K, nq, nq): sum_i h G_i^T (dW_i/dv_i) G_i (§2)."""
+        h, N, nq = self.h, self.N, self.nq
+        om = qd[:, 2:]
+        # stacked products (K, 1, N) @ (N, N): each case its own BLAS call (no batch-mates)
+        vx = qd[:, :1] - ((om * sn)[:, None, :] @ self._hCT)[:, 0]
+        vy = qd[:, 1:2] + ((om * cs)[:, None, :] @ self._hCT)[:, 0]
+        v_t = vx * cs + vy * sn
+        v_n = -vx * sn + vy * cs
+        r, rho, mu = c["radius"][:, 0], c["rho_f"][:, 0], c["mu_f"][:, 0]
+        C_D, C_T = c["C_D"][:, 0], c["C_T"][:, 0]
+        eps = max(self.vn_eps, 1e-9)                  # keep the derivative finite at v_n = 0
+        a = np.sqrt(v_n * v_n + eps * eps)
+        root = np.sqrt(rho * r * mu * a)
+        da = v_n / a                                   # d|v_n|/dv_n
+        dFn_dvn = C_D * rho * r * (a + da * v_n) + np.sqrt(8.0) * root * (1.0 + 0.5 * da * v_n / a)
+        dFt_dvt = C_T * np.sqrt(2.0) * root
+        dFt_dvn = C_T * np.sqrt(2.0) * root * 0.5 * da / a * v_t
+        # dW/dv = -(dFn/dvn) n n^T - (dFt/dvt) tau tau^T - (dFt/dvn) tau n^T
+        nx, ny, tx, ty = -sn, cs, cs, sn
+        Wxx = -(dFn_dvn * nx * nx + dFt_dvt * tx * tx + dFt_dvn * tx * nx)
+        Wxy = -(dFn_dvn * nx * ny + dFt_dvt * tx * ty + dFt_dvn * tx * ny)
+        Wyx = -(dFn_dvn * ny * nx + dFt_dvt * ty * tx + dFt_dvn * ty * nx)
+        Wyy = -(dFn_dvn * ny * ny + dFt_dvt * ty * ty + dFt_dvn * ty * ny)
+        K = cs.shape[0]
+        Gx = np.zeros((K, N, nq))
+        Gy = np.zeros((K, N, nq))
+        Gx[:, :, 0] = 1.0
+        Gy[:, :, 1] = 1.0
+        Gx[:, :, 2:] = -0.5 * h * self.C * sn[:, None, :]
+        Gy[:, :, 2:] = 0.5 * h * self.C * cs[:, None, :]
+        GxT, GyT = Gx.transpose(0, 2, 1), Gy.transpose(0, 2, 1)
+        return h * (GxT @ (Wxx[..., None] * Gx + Wxy[..., None] * Gy)
+                    + GyT @ (Wyx[..., None] * Gx + Wyy[..., None] * Gy))
+
+
+def _solve_stack(M: Array, R: Array) -> Array:
+    """Solve M x = R for stacks M (..., n, n), R (..., n), one LAPACK call per matrix; a singular
+    or non-finite system gives NaN for that matrix only."""
+    try:
+        return np.linalg.solve(M, R[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        out = np.full(R.shape, np.nan)
+        flatM = M.reshape(-1, *M.shape[-2:])
+        flatR = R.reshape(-1, R.shape[-1])
+        flat = out.reshape(-1, R.shape[-1])
+        for i in range(flatM.shape[0]):
+            with contextlib.suppress(np.linalg.LinAlgError):
+                flat[i] = np.linalg.solve(flatM[i], flatR[i])
+        return out
+
+
+def _inv_stack(M: Array) -> Array:
+    """Inverse of each matrix of a stack (..., n, n); NaN where one is singular."""
+    try:
+        return np.linalg.inv(M)
+    except np.linalg.LinAlgError:
+        out = np.full(M.shape, np.nan)
+        for i in range(M.shape[0]):
+            with contextlib.suppress(np.linalg.LinAlgError):
+                out[i] = np.linalg.inv(M[i])
+        return out

@@ -1,16 +1,15 @@
-"""Time integration of one case from rest to the quasi-steady state (docs/model.md §4).
+"""Time integration from rest to the quasi-steady state, one case or many (docs/model.md §4).
 
-``simulate_case(p)`` steps a stiff implicit solver, samples the solution every ``dt_out_s``
-through the solver's dense output, checks the cycle-averaged centre-of-mass speed at the end of
-every activation cycle and stops when it has converged (``steady_tol``) after ``t_min_s`` and
-``min_cycles``, or at ``t_max_s``.
+``simulate_cases(params)`` integrates several cases in one process as one ensemble
+(:class:`eelpipe.radau.EnsembleRadau` on :class:`eelpipe.chain.ChainEnsemble`): each case keeps
+its own step size, error control, Newton iteration, samples, steady-state stop and status, and
+leaves the batch when it is done. Cases of different structure (N, muscle model, moment form)
+go in separate ensembles. A case's numbers do not depend on which cases share its run
+(tests/test_ensemble.py checks this bit for bit). ``simulate_case(p)`` is the one-case call.
 
-The solver is ``p.solver``: ``radau`` (default) is eelpipe's own Radau IIA stepper
-(:class:`eelpipe.radau.RadauIIA`, order 5, L-stable) with the three stage right-hand sides
-batched, the chain's structured Jacobian and block-eliminated LUs; its Newton algebra is
-:class:`eelpipe.chain.StageNewton` (``newton = 'stage'``) or the classical simplified Newton
-:class:`eelpipe.radau.TransformedNewton` (``newton = 'simplified'``). ``bdf`` is scipy's BDF
-with the same Jacobian and LUs.
+Each case is sampled every ``dt_out_s`` through the solver's dense output; its cycle-mean
+centre-of-mass speed is taken at the end of every activation cycle, and the run stops when it has
+converged (``steady_tol``) after ``t_min_s`` and ``min_cycles``, or at ``t_max_s``.
 
 The muscle stimulus is discontinuous, but only the calcium kinetics see it; they are integrated
 exactly beforehand (:class:`eelpipe.muscle.CalciumTable`), so the mechanical right-hand side is
@@ -25,30 +24,22 @@ side-by-side benchmarks.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import BDF, solve_ivp
+from scipy.integrate import solve_ivp
 
-from .chain import Chain, ChainBlowUp, StageNewton
+from .chain import Chain, ChainBlowUp, ChainEnsemble
 from .params import ModelParams
-from .radau import RadauIIA, TransformedNewton
+from .radau import FAILED, RUNNING, EnsembleRadau, StageNewton
 
 Array = NDArray[np.float64]
 
 #: |angle| (rad) or |COM speed| (m/s) beyond these means the run has blown up
 ANGLE_LIMIT_RAD = 1.0e3
 SPEED_LIMIT_M_S = 50.0
-
-
-class WallTimeExceeded(RuntimeError):
-    pass
-
-
-class Buckled(RuntimeError):
-    pass
 
 
 @dataclass
@@ -95,23 +86,105 @@ def absolute_tolerances(chain: Chain, scale: float = 1.0) -> Array:
     return atol * scale
 
 
-def _use_structured_lu(solver: BDF, chain: Chain) -> None:
-    """Make a scipy Radau/BDF stepper factorise c I - J with the chain's block elimination."""
-
-    def lu(A: Array) -> object:
-        solver.nlu += 1
-        return chain.factor(A)
-
-    def solve_lu(LU: object, b: Array) -> Array:
-        return LU.solve(b)  # type: ignore[attr-defined]
-
-    solver.lu = lu
-    solver.solve_lu = solve_lu
-
-
 def _com(chain: Chain, y: Array) -> Array:
     x, yy = chain.com(y[..., :chain.nq])
     return np.stack([x, yy], axis=-1)
+
+
+class _Buckled(Exception):
+    pass
+
+
+class _CaseRun:
+    """One case's bookkeeping in an ensemble run: samples, cycles, stop criteria, status."""
+
+    def __init__(self, p: ModelParams, chain: Chain, y0: Array, t_end_s: float | None,
+                 progress: Callable[[float, float, int], None] | None) -> None:
+        self.p, self.chain, self.t_end_s, self.progress = p, chain, t_end_s, progress
+        self.T = p.period_s
+        self.t_bound = t_end_s if t_end_s is not None else p.t_max_s
+        self.t_samples: list[Array] = [np.array([0.0])]
+        self.y_samples: list[Array] = [y0[None, :]]
+        self.next_n = 1
+        self.t_cyc = [0.0]
+        self.y_cyc = [y0.copy()]
+        self.cycle_speeds: list[float] = []
+        self.status = "not_steady"
+        self.message = f"t_max_s = {self.t_bound} reached before the steady criterion"
+        self.done = False
+        self.wall_s = 0.0
+
+    def finish(self, status: str, message: str) -> None:
+        self.status, self.message, self.done = status, message, True
+
+    def after_step(self, t_new: float, ycur: Array, dense: Callable[[Array], Array],
+                   finished: bool) -> None:
+        """Checks, samples and cycle bookkeeping after one accepted step."""
+        p, ch = self.p, self.chain
+        if np.max(np.abs(ycur[2:ch.nq])) > ANGLE_LIMIT_RAD or \
+                np.hypot(*ycur[ch.nq:ch.nq + 2]) > SPEED_LIMIT_M_S:
+            self.finish("diverged", f"state left the physical range at t = {t_new:.6g} s")
+            return
+        if p.buckling_rule == "keff" and p.D > 0.0:
+            keff = ch.k_eff_min(ycur[:ch.nq], t_new, ycur[ch.i_lc:ch.i_en])
+            if keff <= 0.0:
+                self.finish("buckled", f"muscle-induced buckling: min K_eff = {keff:.3g} N m^2 "
+                            f"<= 0 at t = {t_new:.6g} s (model §1.3)")
+                return
+        elif p.buckling_rule == "fold":
+            psi = np.abs(np.diff(ycur[2:ch.nq]))
+            j = int(np.argmax(psi))
+            if psi[j] > p.psi_fold_rad:
+                self.finish("buckled", f"the chain folded: |psi| = {psi[j]:.3g} rad > "
+                            f"psi_fold_rad at joint {j + 1} (s = {ch.body.s_joint[j]:.4g} m), "
+                            f"t = {t_new:.6g} s")
+                return
+        dt = p.dt_out_s
+        last_n = int(np.floor(t_new / dt + 1e-9))
+        if last_n >= self.next_n:
+            tt = np.arange(self.next_n, last_n + 1) * dt
+            self.t_samples.append(tt)
+            self.y_samples.append(dense(tt))
+            self.next_n = last_n + 1
+        T = self.T
+        while self.t_cyc[-1] + T <= t_new + 1e-12:
+            tk = self.t_cyc[-1] + T
+            yk = dense(np.array([min(tk, t_new)]))[0]
+            self.t_cyc.append(tk)
+            self.y_cyc.append(yk)
+            k = len(self.t_cyc) - 1
+            d = _com(ch, self.y_cyc[-1]) - _com(ch, self.y_cyc[-2])
+            U = float(np.hypot(*d)) / T
+            self.cycle_speeds.append(U)
+            if self.progress is not None:
+                self.progress(tk, U, k)
+            if self.t_end_s is None and k >= max(p.min_cycles, 2) and tk >= p.t_min_s - 1e-12:
+                U_prev = self.cycle_speeds[-2]
+                if abs(U - U_prev) <= p.steady_tol * max(U, 1e-12):
+                    self.finish("ok", f"steady after {k} cycles: cycle speed changed by "
+                                f"{abs(U - U_prev) / max(U, 1e-12):.2e} (tol {p.steady_tol})")
+                    return
+        if finished:
+            if self.t_end_s is not None:
+                self.finish("ok", f"fixed end time {self.t_end_s} s reached")
+            else:
+                self.done = True
+
+    def result(self, solver: EnsembleRadau, i: int) -> SimResult:
+        t_all = np.concatenate(self.t_samples)
+        y_all = np.concatenate(self.y_samples, axis=0)
+        stats = {"nfev": float(solver.nfev[i]), "njev": float(solver.njev[i]),
+                 "nlu": float(solver.nlu[i]), "n_steps": float(solver.n_steps[i]),
+                 "n_newton_iter": float(solver.n_iter[i]),
+                 "n_rejected": float(solver.n_rejected[i]),
+                 "n_newton_fail": float(solver.n_newton_fail[i]),
+                 "wall_time_s": self.wall_s, "t_end_s": float(self.t_cyc[-1])}
+        if self.status == "ok" and self.t_end_s is None:
+            # drop samples beyond the last cycle boundary when we stopped on steady state
+            keep = t_all <= self.t_cyc[-1] + 1e-9
+            t_all, y_all = t_all[keep], y_all[keep]
+        return SimResult(self.p, self.chain, t_all, y_all, np.array(self.t_cyc),
+                         np.array(self.y_cyc), self.status, self.message, stats)
 
 
 def simulate_case(p: ModelParams, progress: Callable[[float, float, int], None] | None = None,
@@ -120,122 +193,87 @@ def simulate_case(p: ModelParams, progress: Callable[[float, float, int], None] 
 
     ``progress(t, cycle_speed, cycle)`` is called at the end of every cycle.
     """
-    wall0 = time.perf_counter()
-    chain = chain or Chain(p)
-    y0 = chain.initial_state()
-    atol = absolute_tolerances(chain, p.atol_scale)
-    T = p.period_s
-    t_bound = t_end_s if t_end_s is not None else p.t_max_s
     if p.solver == "reference":
-        return _reference(p, chain, y0, atol, t_bound, wall0)
+        wall0 = time.perf_counter()
+        chain = chain or Chain(p)
+        atol = absolute_tolerances(chain, p.atol_scale)
+        t_bound = t_end_s if t_end_s is not None else p.t_max_s
+        return _reference(p, chain, chain.initial_state(), atol, t_bound, wall0)
+    return simulate_cases([p], progress=None if progress is None else [progress],
+                          chains=None if chain is None else [chain], t_end_s=t_end_s)[0]
 
-    if p.solver == "radau":
-        if p.newton == "stage":
-            algebra = StageNewton(chain)
-            # a rebuilt system converges across regime switches, but its first contraction
-            # rates are poor predictors: no predictive abort, a few more iterations
-            solver = RadauIIA(chain.rhs_stages, algebra.jac, algebra, 0.0, y0, t_bound,
-                              rtol=p.rtol, atol=atol, newton_maxiter=8, abort_rate=2.0,
-                              predictive_abort=False)
-        else:
-            solver = RadauIIA(chain.rhs_stages, chain.jac, TransformedNewton(chain.factor), 0.0,
-                              y0, t_bound, rtol=p.rtol, atol=atol)
-    else:
-        solver = BDF(chain.rhs, 0.0, y0, t_bound, rtol=p.rtol, atol=atol, jac=chain.jac)
-        _use_structured_lu(solver, chain)
-    dt = p.dt_out_s
-    t_samples: list[Array] = [np.array([0.0])]
-    y_samples: list[Array] = [y0[None, :]]
-    next_n = 1
-    t_cyc = [0.0]
-    y_cyc = [y0.copy()]
-    cycle_speeds: list[float] = []
-    status, message = "not_steady", f"t_max_s = {t_bound} reached before the steady criterion"
-    n_steps = 0
-    try:
-        while solver.status == "running":
-            solver.step()
-            n_steps += 1
-            if solver.status == "failed":
-                status, message = "solver_failed", str(solver.message)
-                break
-            t_new = solver.t
-            ycur = solver.y
-            if not np.all(np.isfinite(ycur)) or \
-                    np.max(np.abs(ycur[2:chain.nq])) > ANGLE_LIMIT_RAD or \
-                    np.hypot(*ycur[chain.nq:chain.nq + 2]) > SPEED_LIMIT_M_S:
-                raise ChainBlowUp(f"state left the physical range at t = {t_new:.6g} s")
-            if p.buckling_rule == "keff" and p.D > 0.0:
-                keff = chain.k_eff_min(ycur[:chain.nq], t_new, ycur[chain.i_lc:chain.i_en])
-                if keff <= 0.0:
-                    raise Buckled(f"muscle-induced buckling: min K_eff = {keff:.3g} N m^2 <= 0 "
-                                  f"at t = {t_new:.6g} s (model §1.3)")
-            elif p.buckling_rule == "fold":
-                psi = np.abs(np.diff(ycur[2:chain.nq]))
-                j = int(np.argmax(psi))
-                if psi[j] > p.psi_fold_rad:
-                    raise Buckled(f"the chain folded: |psi| = {psi[j]:.3g} rad > psi_fold_rad at "
-                                  f"joint {j + 1} (s = {chain.body.s_joint[j]:.4g} m), "
-                                  f"t = {t_new:.6g} s")
-            dense = None
-            last_n = int(np.floor(t_new / dt + 1e-9))
-            if last_n >= next_n:
-                dense = solver.dense_output()
-                tt = np.arange(next_n, last_n + 1) * dt
-                t_samples.append(tt)
-                y_samples.append(np.atleast_2d(dense(tt).T))
-                next_n = last_n + 1
-            stop = False
-            while t_cyc[-1] + T <= t_new + 1e-12:
-                if dense is None:
-                    dense = solver.dense_output()
-                tk = t_cyc[-1] + T
-                yk = dense(min(tk, t_new))
-                t_cyc.append(tk)
-                y_cyc.append(yk)
-                k = len(t_cyc) - 1
-                d = _com(chain, y_cyc[-1]) - _com(chain, y_cyc[-2])
-                U = float(np.hypot(*d)) / T
-                cycle_speeds.append(U)
-                if progress is not None:
-                    progress(tk, U, k)
-                if t_end_s is None and k >= max(p.min_cycles, 2) and tk >= p.t_min_s - 1e-12:
-                    U_prev = cycle_speeds[-2]
-                    if abs(U - U_prev) <= p.steady_tol * max(U, 1e-12):
-                        status = "ok"
-                        message = (f"steady after {k} cycles: cycle speed changed by "
-                                   f"{abs(U - U_prev) / max(U, 1e-12):.2e} (tol {p.steady_tol})")
-                        stop = True
-                        break
-            if stop:
-                break
-            if t_end_s is not None and solver.status == "finished":
-                status, message = "ok", f"fixed end time {t_end_s} s reached"
-            if time.perf_counter() - wall0 > p.wall_limit_s:
-                raise WallTimeExceeded(f"wall time limit {p.wall_limit_s} s exceeded at "
-                                       f"t = {t_new:.4g} s")
-    except ChainBlowUp as exc:
-        status, message = "diverged", str(exc)
-    except Buckled as exc:
-        status, message = "buckled", str(exc)
-    except WallTimeExceeded as exc:
-        status, message = "timeout", str(exc)
-    except (FloatingPointError, np.linalg.LinAlgError, ValueError) as exc:
-        status, message = "solver_failed", f"{type(exc).__name__}: {exc}"
-    t_all = np.concatenate(t_samples)
-    y_all = np.concatenate(y_samples, axis=0)
-    stats = {"nfev": float(chain.nfev), "njev": float(getattr(solver, "njev", 0)),
-             "nlu": float(getattr(getattr(solver, "algebra", solver), "nlu", 0)),
-             "n_steps": float(n_steps), "n_newton_iter": float(getattr(solver, "n_iter", np.nan)),
-             "n_rejected": float(getattr(solver, "n_rejected", np.nan)),
-             "n_newton_fail": float(getattr(solver, "n_newton_fail", np.nan)),
-             "wall_time_s": time.perf_counter() - wall0, "t_end_s": float(t_cyc[-1])}
-    # drop samples beyond the last cycle boundary when we stopped on steady state
-    if status == "ok" and t_end_s is None:
-        keep = t_all <= t_cyc[-1] + 1e-9
-        t_all, y_all = t_all[keep], y_all[keep]
-    return SimResult(p, chain, t_all, y_all, np.array(t_cyc), np.array(y_cyc), status, message,
-                     stats)
+
+def simulate_cases(params: Sequence[ModelParams],
+                   progress: Sequence[Callable[[float, float, int], None] | None] | None = None,
+                   chains: Sequence[Chain] | None = None, t_end_s: float | None = None,
+                   ) -> list[SimResult]:
+    """Integrate several cases from rest as ensembles; results in the order of ``params``.
+
+    Cases are grouped by :attr:`Chain.structure` (one ensemble per group). ``progress[i]`` (or
+    None) is case i's per-cycle callback; ``chains`` optionally gives prebuilt chains.
+    """
+    params = list(params)
+    if any(p.solver != "radau" for p in params):
+        raise ValueError("simulate_cases integrates solver = 'radau' cases; use simulate_case "
+                         "for solver = 'reference'")
+    chains = list(chains) if chains is not None else [Chain(p) for p in params]
+    progress = list(progress) if progress is not None else [None] * len(params)
+    groups: dict[object, list[int]] = {}
+    for i, ch in enumerate(chains):
+        groups.setdefault(ch.structure, []).append(i)
+    results: list[SimResult | None] = [None] * len(params)
+    for members in groups.values():
+        out = _simulate_ensemble([params[i] for i in members], [chains[i] for i in members],
+                                 [progress[i] for i in members], t_end_s)
+        for i, r in zip(members, out, strict=True):
+            results[i] = r
+    return [r for r in results if r is not None]
+
+
+def _simulate_ensemble(params: list[ModelParams], chains: list[Chain],
+                       progress: list[Callable[[float, float, int], None] | None],
+                       t_end_s: float | None) -> list[SimResult]:
+    K = len(params)
+    ens = ChainEnsemble(chains)
+    y0 = np.stack([ch.initial_state() for ch in chains])
+    atol = np.stack([absolute_tolerances(ch, p.atol_scale) for ch, p in zip(chains, params,
+                                                                             strict=True)])
+    runs = [_CaseRun(p, ch, y0[i], t_end_s, progress[i])
+            for i, (p, ch) in enumerate(zip(params, chains, strict=True))]
+    t_bound = np.array([r.t_bound for r in runs])
+    wall0 = time.perf_counter()
+    solver = EnsembleRadau(ens, StageNewton(ens), np.zeros(K), y0, t_bound,
+                           rtol=np.array([p.rtol for p in params]), atol=atol)
+    share = (time.perf_counter() - wall0) / K
+    for r in runs:
+        r.wall_s += share
+    active = np.ones(K, dtype=bool)
+    for i in np.nonzero(solver.status == FAILED)[0]:
+        runs[i].finish("diverged", solver.message[i])
+        active[i] = False
+    while active.any():
+        t0 = time.perf_counter()
+        n_run = int(np.count_nonzero(active))
+        accepted = solver.step()
+        for i in accepted:
+            r = runs[i]
+            r.after_step(float(solver.t[i]), solver.y[i], lambda tt, i=i: solver.dense(i, tt),
+                         bool(solver.status[i] != RUNNING))
+        for i in np.nonzero(active & (solver.status == FAILED))[0]:
+            runs[i].finish("diverged" if solver.blown_up[i] else "solver_failed",
+                           solver.message[i])
+        share = (time.perf_counter() - t0) / max(n_run, 1)
+        for i in np.nonzero(active)[0]:
+            runs[i].wall_s += share
+            if runs[i].done:
+                active[i] = False
+                solver.status[i] = FAILED if solver.status[i] == RUNNING else solver.status[i]
+            elif runs[i].wall_s > params[i].wall_limit_s:
+                runs[i].finish("timeout", f"wall time limit {params[i].wall_limit_s} s exceeded "
+                               f"at t = {solver.t[i]:.4g} s")
+                active[i] = False
+                solver.status[i] = FAILED
+    return [r.result(solver, i) for i, r in enumerate(runs)]
 
 
 def _reference(p: ModelParams, chain: Chain, y0: Array, atol: Array, t_bound: float,
@@ -245,8 +283,14 @@ def _reference(p: ModelParams, chain: Chain, y0: Array, atol: Array, t_bound: fl
     n_out = int(np.floor(t_bound / p.dt_out_s + 1e-9))
     t_eval = np.arange(n_out + 1) * p.dt_out_s
     status, message = "ok", f"fixed end time {t_bound} s reached"
+    nfev = [0]
+
+    def fun(t: float, y: Array) -> Array:
+        nfev[0] += 1
+        return chain.rhs(t, y)
+
     try:
-        sol = solve_ivp(chain.rhs, (0.0, t_bound), y0, method="Radau", t_eval=t_eval,
+        sol = solve_ivp(fun, (0.0, t_bound), y0, method="Radau", t_eval=t_eval,
                         rtol=p.rtol, atol=atol, dense_output=True)
         if sol.status != 0:
             status, message = "solver_failed", sol.message
@@ -254,12 +298,12 @@ def _reference(p: ModelParams, chain: Chain, y0: Array, atol: Array, t_bound: fl
         n_cyc = int(np.floor(t_all[-1] / T + 1e-9))
         t_cyc = np.arange(n_cyc + 1) * T
         y_cyc = sol.sol(t_cyc).T
-        stats = {"nfev": float(chain.nfev), "njev": float(sol.njev), "nlu": float(sol.nlu)}
+        stats = {"nfev": float(nfev[0]), "njev": float(sol.njev), "nlu": float(sol.nlu)}
     except ChainBlowUp as exc:
         status, message = "diverged", str(exc)
         t_all, y_all = np.zeros(1), y0[None, :]
         t_cyc, y_cyc = np.zeros(1), y0[None, :]
-        stats = {"nfev": float(chain.nfev), "njev": 0.0, "nlu": 0.0}
+        stats = {"nfev": float(nfev[0]), "njev": 0.0, "nlu": 0.0}
     stats.update({"n_steps": float("nan"), "wall_time_s": time.perf_counter() - wall0,
                   "t_end_s": float(t_cyc[-1])})
     return SimResult(p, chain, t_all, y_all, t_cyc, y_cyc, status, message, stats)

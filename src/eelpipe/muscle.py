@@ -198,6 +198,26 @@ class CalciumTable:
         return np.arange(self.n_per_cycle) / self.n_per_cycle, self._caf_per.copy()
 
 
+#: ModelParams fields a CalciumTable depends on (besides the phase lags)
+CALCIUM_FIELDS = ("freq_Hz", "duty", "ca_C", "ca_S", "k1_per_s", "k2_per_s", "k3_per_s",
+                  "k4_per_s")
+_TABLES: dict[tuple[object, ...], CalciumTable] = {}
+
+
+def calcium_table(lag_cycles: Array, p: ModelParams) -> CalciumTable:
+    """A :class:`CalciumTable`, memoised within the process: the cases of a sweep job that share
+    f (and the calcium constants and phase lags) share one table (building one costs
+    0.2-0.6 s). Tables are read-only after construction, so sharing cannot couple cases."""
+    lag = np.ascontiguousarray(lag_cycles, dtype=float)
+    key = (lag.tobytes(), *(float(getattr(p, f)) for f in CALCIUM_FIELDS))
+    table = _TABLES.get(key)
+    if table is None:
+        if len(_TABLES) >= 64:
+            _TABLES.clear()
+        table = _TABLES[key] = CalciumTable(lag, p)
+    return table
+
+
 def isometric_caf_cycle(freq_Hz: float, p: ModelParams | None = None,
                         n_per_cycle: int = 2000) -> tuple[Array, Array]:
     """CaF over one steady cycle of a single isometric muscle at ``freq_Hz`` (Fig. 3, §3.2 check)."""

@@ -142,15 +142,12 @@ class ModelParams:
                                     choices=("displacement", "curvature"))
 
     # --- numerics -------------------------------------------------------------------------------
-    solver: str = _p("radau", "", "integrator: 'radau' (eelpipe's Radau IIA stepper with batched "
-                     "stages, the structured Jacobian and block-eliminated LUs: the fast path), "
-                     "'bdf' (scipy BDF with the same Jacobian), 'reference' (textbook solve_ivp "
-                     "Radau, dense finite-difference Jacobian)",
-                     choices=("radau", "bdf", "reference"))
-    newton: str = _p("stage", "", "Newton linear algebra of the 'radau' solver: 'stage' (muscle "
-                     "terms of the Jacobian rebuilt per stage and iteration, robust across the "
-                     "Hill regime switches) or 'simplified' (one frozen Jacobian, classical "
-                     "RADAU5)", choices=("stage", "simplified"))
+    solver: str = _p("radau", "", "integrator: 'radau' (eelpipe's ensemble Radau IIA stepper "
+                     "with the structured Jacobian and block-eliminated LUs: the fast path; "
+                     "several cases may share one run without changing each other's numbers) "
+                     "or 'reference' (textbook solve_ivp Radau, dense finite-difference "
+                     "Jacobian, fixed end time, for benchmarks)",
+                     choices=("radau", "reference"))
     rtol: float = _p(1.0e-3, "1", "solver relative tolerance", minimum=0.0, exclusive_min=True)
     atol_scale: float = _p(1.0, "1", "multiplier on the component-wise absolute tolerances",
                            minimum=0.0, exclusive_min=True)

@@ -1,15 +1,19 @@
-"""A Radau IIA (order 5) stepper for the chain, with batched stages (docs/model.md §4.2).
+"""Radau IIA (order 5) for an ensemble of independent cases, and its Newton linear algebra
+(docs/model.md §4.2).
 
 The method, error estimate, step-size control and dense output are those of Hairer & Wanner,
 *Solving ODEs II*, §IV.8 (RADAU5), as in scipy's ``Radau``, from which the constants below are
-taken. What differs from ``scipy.integrate.Radau``:
+taken. :class:`EnsembleRadau` advances K cases together, each with its own step size, error
+control, Newton convergence and Jacobian: every decision is taken per case, and every batched
+operation computes each case on its own, so a case's step sequence (and its bits) are those it
+has alone. What differs from ``scipy.integrate.Radau``:
 
-* the three stage right-hand sides are evaluated in one batched call ``fun(t (3,), Y (3, n))``
-  (:meth:`eelpipe.chain.Chain.rhs_stages`), which costs little more than one call;
-* the Newton linear algebra is pluggable (:class:`TransformedNewton` is the classical
-  simplified Newton with one real and one complex LU of ``c I - J``;
-  :class:`eelpipe.chain.StageNewton` rebuilds the muscle terms of the Jacobian at every
-  iteration and every stage, so that Newton converges across the Hill muscles' regime switches);
+* the right-hand side is evaluated for all cases and all three stages in one call
+  ``fun(t (K, 3), Y (K, 3, n), idx)``;
+* the Newton linear algebra is pluggable (:class:`StageNewton` for the chain: the muscle terms
+  of the Jacobian are rebuilt at every stage and at the first iteration of every attempt, so
+  that Newton converges across the Hill muscles' regime switches; :class:`DenseNewton` for any
+  small ODE, used in tests);
 * when the Newton iteration fails, the Jacobian is first re-evaluated at the *predicted end of
   the step* (from the previous step's collocation polynomial) before the step is halved.
 
@@ -18,11 +22,11 @@ The accuracy of a step is governed only by the error estimate, never by the Newt
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg import lapack
 
 Array = NDArray[np.float64]
 
@@ -33,290 +37,575 @@ A = np.array([[(88.0 - 7.0 * S6) / 360.0, (296.0 - 169.0 * S6) / 1800.0, (-2.0 +
               [(296.0 + 169.0 * S6) / 1800.0, (88.0 + 7.0 * S6) / 360.0, (-2.0 - 3.0 * S6) / 225.0],
               [(16.0 - S6) / 36.0, (16.0 + S6) / 36.0, 1.0 / 9.0]])  # Butcher matrix
 A_INV = np.linalg.inv(A)
-MU_REAL = 3.0 + 3.0 ** (2.0 / 3.0) - 3.0 ** (1.0 / 3.0)               # eigenvalues of A^-1
-MU_COMPLEX = (3.0 + 0.5 * (3.0 ** (1.0 / 3.0) - 3.0 ** (2.0 / 3.0))
-              - 0.5j * (3.0 ** (5.0 / 6.0) + 3.0 ** (7.0 / 6.0)))
-T = np.array([[0.09443876248897524, -0.14125529502095421, 0.03002919410514742],
-              [0.25021312296533332, 0.20412935229379994, -0.38294211275726192],
-              [1.0, 1.0, 0.0]])
-TI = np.array([[4.17871859155190428, 0.32768282076106237, 0.52337644549944951],
-               [-4.17871859155190428, -0.32768282076106237, 0.47662355450055044],
-               [0.50287263494578682, -2.57192694985560522, 0.59603920482822492]])
+MU_REAL = 3.0 + 3.0 ** (2.0 / 3.0) - 3.0 ** (1.0 / 3.0)               # real eigenvalue of A^-1
 P = np.array([[13.0 / 3.0 + 7.0 * S6 / 3.0, -23.0 / 3.0 - 22.0 * S6 / 3.0, 10.0 / 3.0 + 5.0 * S6],
               [13.0 / 3.0 - 7.0 * S6 / 3.0, -23.0 / 3.0 + 22.0 * S6 / 3.0, 10.0 / 3.0 - 5.0 * S6],
               [1.0 / 3.0, -8.0 / 3.0, 10.0 / 3.0]])                  # dense-output polynomial
 MIN_FACTOR, MAX_FACTOR = 0.2, 10.0
 
-
-def _rms(x: Array) -> float:
-    return float(np.sqrt(np.mean(x * x)))
+RUNNING, FINISHED, FAILED = 0, 1, 2
 
 
-class Solves(Protocol):
-    def solve(self, b: Array) -> Array: ...
+def _rms(x: Array) -> Array:
+    """Root mean square over every axis but the first (one value per case)."""
+    return np.sqrt(np.mean(x * x, axis=tuple(range(1, x.ndim))))
 
 
-class NewtonAlgebra(Protocol):
-    """Linear algebra of the Newton iteration (what :class:`RadauIIA` needs)."""
-
-    #: rebuild the stage system from the current stage states at the first Newton iteration
-    #: of every attempt and whenever the iteration contracts slower than ``rebuild_rate``
-    per_iteration: bool
-
-    def error_lu(self, J: Any, c: float) -> Solves:
-        """Factor ``c I - J`` (for the error estimate)."""
-
-    def stage_system(self, J: Any, h: float, t: Array, Y: Array) -> Solves:
-        """Solver of ``((h A)^-1 (x) I - J_stages) dZ = R`` for R of shape (3, n)."""
+def lu_factor_each(M: Array) -> list[tuple[Array, Array]]:
+    """LU factors of each matrix of a stack (k, n, n): one LAPACK getrf per matrix."""
+    out = []
+    for Mi in M:
+        lu, piv, _info = lapack.dgetrf(Mi)
+        out.append((lu, piv))
+    return out
 
 
-class TransformedNewton:
-    """Classical simplified Newton for RADAU5: one Jacobian for all stages, decoupled by the
-    eigenvectors of A into one real and one complex system (Hairer & Wanner IV.8)."""
-
-    per_iteration = False
-
-    def __init__(self, factor: Callable[[Array], Solves]) -> None:
-        self.factor = factor
-        self.nlu = 0
-
-    def error_lu(self, J: Array, c: float) -> Solves:
-        self.nlu += 1
-        return self.factor(c * np.eye(J.shape[0]) - J)
-
-    def stage_system(self, J: Array, h: float, t: Array, Y: Array) -> Solves:
-        n = J.shape[0]
-        self.nlu += 2
-        return _Transformed(self.factor(MU_REAL / h * np.eye(n) - J),
-                            self.factor(MU_COMPLEX / h * np.eye(n) - J))
+def lu_solve_each(factors: list[tuple[Array, Array]], b: Array) -> Array:
+    """Solve with each case's factors: ``b`` (k, n) -> (k, n)."""
+    out = np.empty_like(b)
+    for i, (lu, piv) in enumerate(factors):
+        out[i], _info = lapack.dgetrs(lu, piv, b[i])
+    return out
 
 
-class _Transformed:
-    def __init__(self, lu_real: Solves, lu_complex: Solves) -> None:
-        self.lu_real, self.lu_complex = lu_real, lu_complex
+class Model(Protocol):
+    """What :class:`EnsembleRadau` needs from the right-hand side."""
 
-    def solve(self, R: Array) -> Array:
-        V = TI @ R
-        dW = np.empty_like(V)
-        dW[0] = self.lu_real.solve(V[0])
-        dc = self.lu_complex.solve(V[1] + 1j * V[2])
-        dW[1], dW[2] = dc.real, dc.imag
-        return T @ dW
+    def rhs(self, t: Array, Y: Array, idx: Array) -> Array: ...
 
 
-class Dense:
-    """Collocation polynomial of one step: y(t) for t in [t_old, t_new] (any shape of t)."""
+class Slots:
+    """Per-case arrays of a fixed number of slots, written and read at positions."""
 
-    def __init__(self, t_old: float, t_new: float, y_old: Array, Q: Array) -> None:
-        self.t_old, self.t_new, self.h = t_old, t_new, t_new - t_old
-        self.y_old, self.Q = y_old, Q
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.arrays: dict[str, Any] = {}
 
-    def __call__(self, t: float | Array) -> Array:
-        """States at ``t``: shape (n,) for a scalar, (n, len(t)) for an array."""
-        x = (np.asarray(t, dtype=float) - self.t_old) / self.h
-        pw = np.stack([x, x * x, x * x * x])                          # (3, ...)
-        y = np.tensordot(self.Q, pw, axes=(1, 0))
-        return y + (self.y_old if y.ndim == 1 else self.y_old[:, None])
+    def put(self, pos: Array, values: dict[str, Any]) -> None:
+        for k, v in values.items():
+            if isinstance(v, list):
+                store = self.arrays.setdefault(k, [None] * self.n)
+                for p_, vi in zip(pos, v, strict=True):
+                    store[p_] = vi
+            else:
+                store = self.arrays.get(k)
+                if store is None:
+                    store = np.zeros((self.n, *v.shape[1:]), dtype=v.dtype)
+                    self.arrays[k] = store
+                store[pos] = v
+
+    def get(self, pos: Array) -> dict[str, Any]:
+        return {k: ([v[p_] for p_ in pos] if isinstance(v, list) else v[pos])
+                for k, v in self.arrays.items()}
 
 
-class RadauIIA:
-    """Adaptive Radau IIA stepper; call :meth:`step` until ``status`` is not 'running'.
+class StageNewton:
+    """Newton linear algebra of Radau IIA for the chain (:class:`eelpipe.chain.ChainEnsemble`),
+    with the muscle terms exact per stage.
+
+    The Newton matrix of the collocation system, scaled by (h A)^-1, is
+    ``(h A)^-1 (x) I - blockdiag(J_1, J_2, J_3)`` with J_i the Jacobian at stage i. The muscle
+    terms of J_i (joint stiffness dM/dpsi, dM/dl_c, the CE rows) switch with the Hill regime
+    (SE slack/taut, force-velocity branch and cap) within milliseconds, so they are rebuilt at
+    every stage from the current iterate (``joint_derivatives``); M(q)^-1, the dashpots and the
+    water terms are frozen at the last Jacobian evaluation. Eliminating the velocities
+    (dv = (hA)^-1 dq - R_q) and the CE lengths (per muscle a 3x3 system over the stages) leaves
+    one dense (3 (N+2))^2 system in the coordinate increments per case.
+
+    The error estimate's matrix c I - J (c = MU_REAL/h) is eliminated the same way, to one
+    (N+2)^2 system: with x_v = c x_q - r_q and x_l = (r_l - W_lq x_q)/w_ll,
+    S = -J_vq + c (c I - J_vv) - W_vl W_ll^-1 W_lq.
+    """
+
+    def __init__(self, model: Any) -> None:
+        self.m = model
+        self.nq, self.N = model.nq, model.N
+        self.i_lc, self.i_en = model.i_lc, model.i_en
+        self.hill = model.hill
+        self.active = model.active
+        self.n_act = model.n_act
+        self.jidx = np.concatenate([model.active, model.active])
+
+    def jacobian(self, t: Array, y: Array, idx: Array) -> dict[str, Array]:
+        return self.m.jacobian(t, y, idx)
+
+    def _joints(self, x: Array) -> Array:
+        """Sum left and right muscle values (..., 2n) onto the joints (..., N-1)."""
+        out = np.zeros((*x.shape[:-1], self.N - 1))
+        n = self.n_act
+        out[..., self.active] = x[..., :n] + x[..., n:]
+        return out
+
+    # ---- c I - J (error estimate) ----------------------------------------------------------------
+    def error_system(self, J: dict[str, Array], c: Array) -> dict[str, Any]:
+        """Factor c I - J for k cases (J parts (k, ...), c (k,))."""
+        from .chain import scatter_D
+
+        nq = self.nq
+        k = c.shape[0]
+        cc = c[:, None, None]
+        W_vv = -J["J_vv"].copy()
+        W_vv[:, np.arange(nq), np.arange(nq)] += c[:, None]
+        S = cc * W_vv
+        S[:, :, 2:] += scatter_D(J["MD"] * J["dM_dpsi"][:, None, :])
+        out: dict[str, Any] = {"c": c, "W_vv": W_vv}
+        if self.hill:
+            W_vl = J["MD"][:, :, self.jidx] * J["dMj_dlc"][:, None, :]     # -J_vl
+            w_ll = c[:, None] - J["dvc_dlc"]
+            X = self._joints(W_vl / w_ll[:, None, :] * J["dvc_dpsi"][:, None, :])
+            S[:, :, 2:] += scatter_D(X)
+            out.update({"W_vl": W_vl, "w_ll": w_ll, "g": J["dvc_dpsi"]})
+        out["lu"] = lu_factor_each(S)
+        del k
+        return out
+
+    def error_solve(self, s: dict[str, Any], r: Array) -> Array:
+        nq, i_lc, i_en = self.nq, self.i_lc, self.i_en
+        r_q, r_v = r[:, :nq], r[:, nq:2 * nq]
+        rhs = r_v + (s["W_vv"] @ r_q[:, :, None])[:, :, 0]
+        if self.hill:
+            r_l = r[:, i_lc:i_en]
+            rhs = rhs - (s["W_vl"] @ (r_l / s["w_ll"])[:, :, None])[:, :, 0]
+        x = np.empty_like(r)
+        x_q = lu_solve_each(s["lu"], rhs)
+        c = s["c"][:, None]
+        x[:, :nq] = x_q
+        x[:, nq:2 * nq] = c * x_q - r_q
+        if self.hill:
+            dpsi = x_q[:, 3:] - x_q[:, 2:-1]
+            # (W_lq x_q)_m = -dvc/dpsi_m dpsi_j(m)
+            x[:, i_lc:i_en] = (r_l + s["g"] * dpsi[:, self.jidx]) / s["w_ll"]
+        x[:, i_en:] = r[:, i_en:] / c
+        return x
+
+    # ---- the stage system ------------------------------------------------------------------------
+    def stage_system(self, J: dict[str, Array], h: Array, t: Array, Y: Array, idx: Array,
+                     ) -> dict[str, Any]:
+        from .chain import scatter_D
+
+        nq, N = self.nq, self.N
+        k = h.shape[0]
+        Ah = A_INV[None] / h[:, None, None]                           # (h A)^-1, (k, 3, 3)
+        d = self.m.joint_derivatives(t, Y, idx)
+        cdiag = np.zeros((k, 3, 3, N - 1))
+        i3 = np.arange(3)
+        cdiag[:, i3, i3] = d["dM_dpsi"]
+        out: dict[str, Any] = {"Ah": Ah, "hA": h[:, None, None] * A[None], "MD": J["MD"],
+                               "J_vv": J["J_vv"]}
+        if self.hill:
+            n = self.n_act
+            # per muscle m: K_m = ((hA)^-1 - diag_i(dvc/dlc at stage i))^-1
+            Km = np.broadcast_to(Ah[:, None], (k, 2 * n, 3, 3)).copy()
+            Km[:, :, i3, i3] -= d["dvc_dlc"].transpose(0, 2, 1)
+            Kinv = np.linalg.inv(Km)                                  # (k, 2n, 3, 3)
+            e, g = d["dMj_dlc"], d["dvc_dpsi"]                        # (k, 3, 2n)
+            w = e[:, :, None, :] * np.moveaxis(Kinv, 1, -1) * g[:, None, :, :]   # (k,3,3,2n)
+            cdiag[..., self.active] += w[..., :n] + w[..., n:]
+            out.update({"K": Kinv, "e": e, "g": g})
+        # S_ij = (Ah Ah)_ij I - Ah_ij J_vv + M^-1 D^T diag(c_ij) D  (coordinates q, 3 stages)
+        S = -Ah[:, :, :, None, None] * J["J_vv"][:, None, None]        # (k, 3, 3, nq, nq)
+        S[:, :, :, np.arange(nq), np.arange(nq)] += (Ah @ Ah)[:, :, :, None]
+        S[..., 2:] += scatter_D(J["MD"][:, None, None] * cdiag[:, :, :, None, :])
+        S = S.transpose(0, 1, 3, 2, 4).reshape(k, 3 * nq, 3 * nq)
+        out["lu"] = lu_factor_each(S)
+        return out
+
+    def stage_solve(self, s: dict[str, Any], R: Array) -> Array:
+        nq, i_lc, i_en = self.nq, self.i_lc, self.i_en
+        Ah = s["Ah"]
+        k = R.shape[0]
+        R_q, R_v = R[:, :, :nq], R[:, :, nq:2 * nq]
+        rhs = R_v + Ah @ R_q - R_q @ s["J_vv"].transpose(0, 2, 1)
+        if self.hill:
+            R_l = R[:, :, i_lc:i_en]
+            KR = np.einsum("kmij,kjm->kim", s["K"], R_l)             # sum_j K_ij R_l,j
+            rhs = rhs - self._joints(s["e"] * KR) @ s["MD"].transpose(0, 2, 1)
+        X = lu_solve_each(s["lu"], rhs.reshape(k, 3 * nq)).reshape(k, 3, nq)
+        dZ = np.empty_like(R)
+        dZ[:, :, :nq] = X
+        dZ[:, :, nq:2 * nq] = Ah @ X - R_q
+        if self.hill:
+            dpsi = X[:, :, 3:] - X[:, :, 2:-1]
+            u = R_l + s["g"] * dpsi[:, :, self.jidx]
+            dZ[:, :, i_lc:i_en] = np.einsum("kmij,kjm->kim", s["K"], u)
+        dZ[:, :, i_en:] = s["hA"] @ R[:, :, i_en:]
+        return dZ
+
+
+class DenseNewton:
+    """Newton linear algebra with a dense Jacobian ``jac(t (k,), y (k, n)) -> (k, n, n)``, for
+    small ODEs (tests): dense LUs of c I - J and of (hA)^-1 (x) I - I (x) J."""
+
+    def __init__(self, jac: Any) -> None:
+        self.jac = jac
+
+    def jacobian(self, t: Array, y: Array, idx: Array) -> dict[str, Array]:
+        return {"J": np.asarray(self.jac(t, y), dtype=float)}
+
+    def error_system(self, J: dict[str, Array], c: Array) -> dict[str, Any]:
+        n = J["J"].shape[-1]
+        return {"lu": lu_factor_each(c[:, None, None] * np.eye(n) - J["J"])}
+
+    def error_solve(self, s: dict[str, Any], r: Array) -> Array:
+        return lu_solve_each(s["lu"], r)
+
+    def stage_system(self, J: dict[str, Array], h: Array, t: Array, Y: Array, idx: Array,
+                     ) -> dict[str, Any]:
+        n = J["J"].shape[-1]
+        M = np.stack([np.kron(A_INV / hi, np.eye(n)) - np.kron(np.eye(3), Ji)
+                      for hi, Ji in zip(h, J["J"], strict=True)])
+        return {"lu": lu_factor_each(M)}
+
+    def stage_solve(self, s: dict[str, Any], R: Array) -> Array:
+        k, _, n = R.shape
+        return lu_solve_each(s["lu"], R.reshape(k, 3 * n)).reshape(k, 3, n)
+
+
+def _subset(s: dict[str, Any], pos: Array) -> dict[str, Any]:
+    return {k: ([v[i] for i in pos] if isinstance(v, list) else v[pos]) for k, v in s.items()}
+
+
+def _predict_factor(h_abs: Array, h_abs_old: Array, err: Array, err_old: Array) -> Array:
+    """Step-size factor of Hairer & Wanner's predictive controller (as scipy), per case."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mult = np.where(np.isnan(err_old) | np.isnan(h_abs_old) | (err == 0.0), 1.0,
+                        h_abs / h_abs_old * (err_old / err) ** 0.25)
+        return np.minimum(1.0, mult) * err ** -0.25
+
+
+class EnsembleRadau:
+    """Adaptive Radau IIA for K independent cases; call :meth:`step` while any case runs.
 
     Parameters
     ----------
-    fun : callable ``fun(t (k,), Y (k, n)) -> (k, n)``, batched right-hand side.
-    jac : callable ``jac(t, y)``, a Jacobian in the form ``algebra`` understands.
-    algebra : the Newton linear algebra (:class:`NewtonAlgebra`).
-    t0, y0, t_bound : start time (s), state (n,), end time (s).
-    rtol, atol : relative tolerance and absolute tolerance (scalar or (n,)).
+    model : ``model.rhs(t (k, S), Y (k, S, n), idx) -> (k, S, n)`` for the cases ``idx``.
+    algebra : the Newton linear algebra (:class:`StageNewton`, :class:`DenseNewton`).
+    t0, y0, t_bound : start times (K,), states (K, n), end times (K,) (s).
+    rtol, atol : relative tolerances (K,) and absolute tolerances (K, n).
     newton_maxiter : Newton iterations per attempt.
-    rebuild_rate : (per-iteration algebras) rebuild the stage system when an iteration
-        contracts by less than this factor.
-    abort_rate, predictive_abort : give up an attempt when the contraction rate reaches
-        ``abort_rate``, or (``predictive_abort``) when the rate predicts no convergence within
-        ``newton_maxiter`` iterations (the classical RADAU5 test).
+    rebuild_rate : rebuild a case's stage system when an iteration contracts by less than this
+        factor (the muscles changed regime).
+    abort_rate : give up an attempt when the contraction rate reaches it.
+
+    Per case: ``t``, ``y``, ``status`` (RUNNING, FINISHED, FAILED), ``message`` and the counters
+    ``nfev``, ``njev``, ``nlu``, ``n_steps``, ``n_rejected``, ``n_newton_fail``, ``n_iter``.
+    A case whose right-hand side stops being finite fails with ``blown_up`` set.
     """
 
-    def __init__(self, fun: Callable[[Array, Array], Array], jac: Callable[[float, Array], Any],
-                 algebra: NewtonAlgebra, t0: float, y0: Array, t_bound: float,
-                 rtol: float, atol: float | Array, newton_maxiter: int = 6,
-                 max_step: float = np.inf, rebuild_rate: float = 0.2,
-                 abort_rate: float = 1.0, predictive_abort: bool = True) -> None:
-        self.fun, self.jac_fun, self.algebra = fun, jac, algebra
-        self.rebuild_rate = rebuild_rate
-        self.abort_rate, self.predictive_abort = abort_rate, predictive_abort
-        self.t, self.y = float(t0), np.array(y0, dtype=float)
-        self.t_bound = float(t_bound)
-        self.rtol, self.atol = rtol, np.broadcast_to(np.asarray(atol, dtype=float), self.y.shape)
+    def __init__(self, model: Model, algebra: Any, t0: Array, y0: Array, t_bound: Array,
+                 rtol: Array, atol: Array, newton_maxiter: int = 8, max_step: float = np.inf,
+                 rebuild_rate: float = 0.2, abort_rate: float = 2.0) -> None:
+        self.model, self.alg = model, algebra
+        y0 = np.array(y0, dtype=float)
+        K, n = y0.shape
+        self.K, self.n = K, n
+        self.t = np.array(t0, dtype=float).reshape(K)
+        self.y = y0
+        self.t_bound = np.broadcast_to(np.asarray(t_bound, dtype=float), (K,)).copy()
+        self.rtol = np.broadcast_to(np.asarray(rtol, dtype=float), (K,)).copy()
+        self.atol = np.broadcast_to(np.asarray(atol, dtype=float), (K, n)).copy()
         self.newton_maxiter, self.max_step = newton_maxiter, max_step
-        self.n = self.y.size
-        self.njev = self.n_steps = self.n_rejected = self.n_newton_fail = self.n_iter = 0
-        self.f = self._fun1(self.t, self.y)
-        self.newton_tol = max(10.0 * np.finfo(float).eps / rtol, min(0.03, rtol ** 0.5))
-        self.h_abs = self._initial_step()
-        self.h_abs_old: float | None = None
-        self.error_norm_old: float | None = None
-        self.J = self._jac(self.t, self.y)
-        self.current_jac = True
-        self.system: Solves | None = None
-        self._h_system: float | None = None                  # step size ``system`` was built for
-        self._lu_err: tuple[Any, float, Solves] | None = None
-        self.sol: Dense | None = None
-        self.status, self.message = "running", ""
+        self.rebuild_rate, self.abort_rate = rebuild_rate, abort_rate
+        self.newton_tol = np.maximum(10.0 * np.finfo(float).eps / self.rtol,
+                                     np.minimum(0.03, self.rtol ** 0.5))
+        z = np.zeros(K, dtype=np.int64)
+        self.nfev, self.njev, self.nlu = z.copy(), z.copy(), z.copy()
+        self.n_steps, self.n_rejected, self.n_newton_fail, self.n_iter = (z.copy(), z.copy(),
+                                                                          z.copy(), z.copy())
+        self.status = np.full(K, RUNNING, dtype=np.int8)
+        self.message = [""] * K
+        self.blown_up = np.zeros(K, dtype=bool)
+        self.f = np.zeros((K, n))
+        self.h_abs = np.zeros(K)
+        self.h_abs_old = np.full(K, np.nan)
+        self.err_old = np.full(K, np.nan)
+        self.current_jac = np.ones(K, dtype=bool)
+        self.J = Slots(K)
+        self.errsys: list[dict[str, Any] | None] = [None] * K
+        self.err_h = np.full(K, np.nan)
+        self.has_sol = np.zeros(K, dtype=bool)
+        self.sol_t_old = np.zeros(K)
+        self.sol_h = np.ones(K)
+        self.sol_y_old = np.zeros((K, n))
+        self.sol_Q = np.zeros((K, n, 3))
+        # per-case position in the step's control flow
+        self.need_start = np.ones(K, dtype=bool)
+        self.new_h = np.zeros(K, dtype=bool)
+        self.rejected = np.zeros(K, dtype=bool)
+        self.tried_predicted = np.zeros(K, dtype=bool)
+        self.h = np.zeros(K)
+        self.t_new = np.zeros(K)
+        self.Z0 = np.zeros((K, 3, n))
+        self.restart(np.arange(K), self.t, self.y)
 
     # ---- helpers ------------------------------------------------------------------------------
-    def _fun1(self, t: float, y: Array) -> Array:
-        return self.fun(np.array([t]), y[None, :])[0]
+    def _fun1(self, t: Array, y: Array, idx: Array) -> Array:
+        self.nfev[idx] += 1
+        return self.model.rhs(t[:, None], y[:, None, :], idx)[:, 0]
 
-    def _jac(self, t: float, y: Array) -> Any:
-        self.njev += 1
-        return self.jac_fun(t, y)
+    def _jac(self, t: Array, y: Array, idx: Array) -> None:
+        self.njev[idx] += 1
+        self.J.put(idx, self.alg.jacobian(t, y, idx))
+        for i in idx:
+            self.errsys[i] = None
 
-    def _initial_step(self) -> float:
-        """Hairer-Wanner's starting-step heuristic (order 5), as in scipy."""
-        scale = self.atol + np.abs(self.y) * self.rtol
-        d0, d1 = _rms(self.y / scale), _rms(self.f / scale)
-        h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
-        h0 = min(h0, self.t_bound - self.t)
-        f1 = self._fun1(self.t + h0, self.y + h0 * self.f)
-        d2 = _rms((f1 - self.f) / scale) / h0
-        h1 = max(1e-6, h0 * 1e-3) if d1 <= 1e-15 and d2 <= 1e-15 else \
-            (0.01 / max(d1, d2)) ** 0.25
-        return min(100.0 * h0, h1, self.max_step)
+    def _fail(self, idx: Array, message: str, blown: bool = False) -> None:
+        for i in idx:
+            self.status[i] = FAILED
+            self.message[i] = message.format(t=self.t[i])
+            self.blown_up[i] = blown
 
-    def _newton(self, t: float, y: Array, h: float, Z0: Array, scale: Array,
-                ) -> tuple[bool, int, Array, float]:
-        """Newton iteration on the collocation system Z = h A F(y + Z)."""
-        A_h = A_INV / h
-        Z = Z0.copy()
-        tt = t + h * C
-        dZ_norm_old = None
-        rate = np.nan
-        for k in range(self.newton_maxiter):
-            Y = y + Z
-            F = self.fun(tt, Y)
-            self.n_iter += 1
-            if not np.all(np.isfinite(F)):
-                return False, k + 1, Z, np.inf
-            rebuilt = False
-            if self.system is None or (self.algebra.per_iteration and k == 0):
-                self.system = self.algebra.stage_system(self.J, h, tt, Y)
-                rebuilt = True
-            R = F - A_h @ Z
-            dZ = self.system.solve(R)
-            dZ_norm = _rms(dZ / scale)
-            if dZ_norm_old is not None:
-                rate = dZ_norm / dZ_norm_old
-                if rate > self.rebuild_rate and self.algebra.per_iteration and not rebuilt:
-                    # slow contraction: the muscles changed regime; rebuild at the iterate
-                    self.system = self.algebra.stage_system(self.J, h, tt, Y)
-                    dZ = self.system.solve(R)
-                    dZ_norm = _rms(dZ / scale)
-                    rate = dZ_norm / dZ_norm_old
-                if rate >= self.abort_rate or (self.predictive_abort and rate < 1.0 and (
-                        rate ** (self.newton_maxiter - k) / (1.0 - rate) * dZ_norm
-                        > self.newton_tol)):
-                    return False, k + 1, Z, rate
-            Z += dZ
-            if dZ_norm == 0.0 or (dZ_norm_old is not None and rate < 1.0
-                                  and rate / (1.0 - rate) * dZ_norm < self.newton_tol):
-                return True, k + 1, Z, rate
-            dZ_norm_old = dZ_norm
-        return False, self.newton_maxiter, Z, rate
+    def _check_finite(self, F: Array, idx: Array) -> Array:
+        """Mask of cases whose values are finite; the others fail as blown up."""
+        ok = np.all(np.isfinite(F.reshape(F.shape[0], -1)), axis=1)
+        if not ok.all():
+            self._fail(idx[~ok], "right-hand side not finite at t = {t:.6g} s", blown=True)
+        return ok
 
-    @staticmethod
-    def _predict_factor(h_abs: float, h_abs_old: float | None, err: float,
-                        err_old: float | None) -> float:
-        if err_old is None or h_abs_old is None or err == 0.0:
-            mult = 1.0
-        else:
-            mult = h_abs / h_abs_old * (err_old / err) ** 0.25
+    def restart(self, idx: Array, t: Array, y: Array) -> None:
+        """(Re)start cases ``idx`` at ``t``, ``y``: a new initial step, a fresh Jacobian, no
+        step history (as at t0; used after a state change such as a velocity restart)."""
+        idx = np.asarray(idx, dtype=np.int64)
+        self.t[idx], self.y[idx] = t, y
+        self.status[idx] = RUNNING
+        f = self._fun1(self.t[idx], self.y[idx], idx)
+        ok = self._check_finite(f, idx)
+        idx, f = idx[ok], f[ok]
+        if idx.size == 0:
+            return
+        self.f[idx] = f
+        # Hairer-Wanner's starting-step heuristic (order 5), as in scipy
+        y0 = self.y[idx]
+        scale = self.atol[idx] + np.abs(y0) * self.rtol[idx, None]
+        d0, d1 = _rms(y0 / scale), _rms(f / scale)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            h0 = np.where((d0 < 1e-5) | (d1 < 1e-5), 1e-6, 0.01 * d0 / d1)
+        h0 = np.minimum(h0, self.t_bound[idx] - self.t[idx])
+        f1 = self._fun1(self.t[idx] + h0, y0 + h0[:, None] * f, idx)
+        d2 = _rms((f1 - f) / scale) / h0
         with np.errstate(divide="ignore"):
-            return min(1.0, mult) * err ** -0.25
+            h1 = np.where((d1 <= 1e-15) & (d2 <= 1e-15), np.maximum(1e-6, h0 * 1e-3),
+                          (0.01 / np.maximum(d1, d2)) ** 0.25)
+        self.h_abs[idx] = np.minimum(np.minimum(100.0 * h0, h1), self.max_step)
+        self.h_abs_old[idx] = np.nan
+        self.err_old[idx] = np.nan
+        self.has_sol[idx] = False
+        self.need_start[idx] = True
+        self.new_h[idx] = False
+        self._jac(self.t[idx], self.y[idx], idx)
+        self.current_jac[idx] = True
 
-    # ---- one step -----------------------------------------------------------------------------
-    def step(self) -> None:
-        """Advance by one accepted step (or set ``status`` to 'failed' / 'finished')."""
-        t, y, f = self.t, self.y, self.f
-        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
-        h_abs, h_abs_old, err_old = self.h_abs, self.h_abs_old, self.error_norm_old
-        if h_abs > self.max_step:
-            h_abs, h_abs_old, err_old = self.max_step, None, None
-        elif h_abs < min_step:
-            h_abs, h_abs_old, err_old = min_step, None, None
-        rejected = False
-        while True:
-            if h_abs < min_step:
-                self.status, self.message = "failed", "step size fell below the minimum"
-                return
-            t_new = min(t + h_abs, self.t_bound)
-            h = t_new - t
-            h_abs = h
-            if h != self._h_system:
-                self.system = None
-                self._h_system = h
-            Z0 = np.zeros((3, self.n)) if self.sol is None else self.sol(t + h * C).T - y
-            scale = self.atol + np.abs(y) * self.rtol
-            tried_predicted = False
-            while True:
-                converged, n_iter, Z, rate = self._newton(t, y, h, Z0, scale)
-                if converged:
+    def dense(self, i: int, t: float | Array) -> Array:
+        """Case i's collocation polynomial of its last accepted step at ``t``: (n,) for a scalar,
+        (len(t), n) for an array."""
+        x = (np.atleast_1d(np.asarray(t, dtype=float)) - self.sol_t_old[i]) / self.sol_h[i]
+        pw = np.stack([x, x * x, x * x * x])                            # (3, nt)
+        y = (self.sol_Q[i] @ pw).T + self.sol_y_old[i]
+        return y[0] if np.ndim(t) == 0 else y
+
+    # ---- Newton on the collocation system Z = h A F(y + Z) ---------------------------------------
+    def _newton(self, act: Array) -> tuple[Array, Array, Array, Array]:
+        k = act.size
+        h = self.h[act]
+        y = self.y[act]
+        Z = self.Z0[act].copy()
+        scale = self.atol[act] + np.abs(y) * self.rtol[act, None]
+        A_h = A_INV[None] / h[:, None, None]
+        tt = self.t[act, None] + h[:, None] * C
+        tol = self.newton_tol[act]
+        Jp = self.J.get(act)
+        conv = np.zeros(k, dtype=bool)
+        n_it = np.full(k, self.newton_maxiter)
+        rate = np.full(k, np.nan)
+        dZ_old = np.full(k, np.nan)
+        live = np.arange(k)
+        systems = Slots(k)
+        for it in range(self.newton_maxiter):
+            ids = act[live]
+            Y = y[live, None, :] + Z[live]
+            F = self.model.rhs(tt[live], Y, ids)
+            self.nfev[ids] += 3
+            self.n_iter[ids] += 1
+            ok = self._check_finite(F, ids)
+            if not ok.all():
+                n_it[live[~ok]] = it + 1
+                live, Y, F, ids = live[ok], Y[ok], F[ok], ids[ok]
+                if live.size == 0:
                     break
-                self.n_newton_fail += 1
-                if not tried_predicted and self.sol is not None:
-                    # Jacobian at the predicted end of the step (the muscles' regime there)
-                    self.J = self._jac(t_new, y + Z0[-1])
-                    self.current_jac = False
-                    tried_predicted = True
-                elif not self.current_jac:
-                    self.J = self._jac(t, y)
-                    self.current_jac = True
-                    tried_predicted = True
-                else:
-                    break
-                self.system = None
-            if not converged:
-                h_abs *= 0.5
-                continue
-            y_new = y + Z[-1]
-            ZE = Z.T @ E / h
-            if self._lu_err is None or self._lu_err[0] is not self.J or self._lu_err[1] != h:
-                self._lu_err = (self.J, h, self.algebra.error_lu(self.J, MU_REAL / h))
-            lu_err = self._lu_err[2]
-            error = lu_err.solve(f + ZE)
-            scale = self.atol + np.maximum(np.abs(y), np.abs(y_new)) * self.rtol
-            err = _rms(error / scale)
-            safety = 0.9 * (2 * self.newton_maxiter + 1) / (2 * self.newton_maxiter + n_iter)
-            if rejected and err > 1.0:
-                error = lu_err.solve(self._fun1(t, y + error) + ZE)
-                err = _rms(error / scale)
-            if err > 1.0:
-                fac = self._predict_factor(h_abs, h_abs_old, err, err_old)
-                h_abs *= max(MIN_FACTOR, safety * fac)
-                rejected = True
-                self.n_rejected += 1
-                continue
-            break
-        recompute_jac = n_iter > 2 and rate > 1e-3
-        fac = min(MAX_FACTOR, safety * self._predict_factor(h_abs, h_abs_old, err, err_old))
-        if not recompute_jac and fac < 1.2:
-            fac = 1.0
-        f_new = self._fun1(t_new, y_new)
-        if recompute_jac:
-            self.J = self._jac(t_new, y_new)
-            self.current_jac = True
-            self.system = None
+            if it == 0:
+                systems.put(live, self.alg.stage_system(_subset(Jp, live), h[live], tt[live],
+                                                        Y, ids))
+                self.nlu[ids] += 1
+            R = F - A_h[live] @ Z[live]
+            s = systems.get(live)
+            dZ = self.alg.stage_solve(s, R)
+            dZ_norm = _rms(dZ / scale[live, None, :])
+            r = np.full(live.size, np.nan)
+            abort = np.zeros(live.size, dtype=bool)
+            if it > 0:
+                r = dZ_norm / dZ_old[live]
+                slow = r > self.rebuild_rate
+                if slow.any():
+                    # slow contraction: the muscles changed regime; rebuild at the iterate
+                    sl = np.nonzero(slow)[0]
+                    systems.put(live[sl], self.alg.stage_system(
+                        _subset(Jp, live[sl]), h[live[sl]], tt[live[sl]], Y[sl], ids[sl]))
+                    self.nlu[ids[sl]] += 1
+                    dZ[sl] = self.alg.stage_solve(systems.get(live[sl]), R[sl])
+                    dZ_norm[sl] = _rms(dZ[sl] / scale[live[sl], None, :])
+                    r[sl] = dZ_norm[sl] / dZ_old[live[sl]]
+                abort = r >= self.abort_rate
+            rate[live] = r
+            go = ~abort
+            Z[live[go]] += dZ[go]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                done = go & ((dZ_norm == 0.0) | ((it > 0) & (r < 1.0)
+                                                 & (r / (1.0 - r) * dZ_norm < tol[live])))
+            conv[live[done]] = True
+            n_it[live[done | abort]] = it + 1
+            dZ_old[live] = dZ_norm
+            live = live[go & ~done]
+            if live.size == 0:
+                break
+        return conv, n_it, Z, rate
+
+    # ---- one attempt per running case ------------------------------------------------------------
+    def step(self) -> Array:
+        """One step attempt for every running case; returns the cases that accepted a step."""
+        run = np.nonzero(self.status == RUNNING)[0]
+        if run.size == 0:
+            return run
+        t = self.t
+        min_step = 10.0 * np.abs(np.nextafter(t, np.inf) - t)
+        st = run[self.need_start[run]]
+        if st.size:
+            big = st[self.h_abs[st] > self.max_step]
+            small = st[self.h_abs[st] < min_step[st]]
+            self.h_abs[big] = self.max_step
+            self.h_abs[small] = min_step[small]
+            for grp in (big, small):
+                self.h_abs_old[grp] = np.nan
+                self.err_old[grp] = np.nan
+            self.rejected[st] = False
+            self.need_start[st] = False
+            self.new_h[st] = True
+        nh = run[self.new_h[run]]
+        if nh.size:
+            tiny = self.h_abs[nh] < min_step[nh]
+            self._fail(nh[tiny], "step size fell below the minimum at t = {t:.6g} s")
+            nh = nh[~tiny]
+            t_new = np.minimum(t[nh] + self.h_abs[nh], self.t_bound[nh])
+            h = t_new - t[nh]
+            self.h_abs[nh] = h
+            self.h[nh], self.t_new[nh] = h, t_new
+            Z0 = np.zeros((nh.size, 3, self.n))
+            hs = nh[self.has_sol[nh]]
+            if hs.size:
+                pos = np.nonzero(self.has_sol[nh])[0]
+                x = ((t[hs, None] + self.h[hs, None] * C) - self.sol_t_old[hs, None]) \
+                    / self.sol_h[hs, None]                                   # (k, 3)
+                pw = np.stack([x, x * x, x * x * x], axis=1)                 # (k, 3 powers, 3)
+                Z0[pos] = (self.sol_Q[hs] @ pw).transpose(0, 2, 1) \
+                    + (self.sol_y_old[hs] - self.y[hs])[:, None, :]
+            self.Z0[nh] = Z0
+            self.tried_predicted[nh] = False
+            self.new_h[nh] = False
+        act = run[self.status[run] == RUNNING]
+        if act.size == 0:
+            return act
+        conv, n_it, Z, rate = self._newton(act)
+        alive = self.status[act] == RUNNING
+        # ---- Newton failed: a fresh Jacobian first (predicted end, then current), then h/2
+        nf = act[~conv & alive]
+        if nf.size:
+            self.n_newton_fail[nf] += 1
+            pred = nf[~self.tried_predicted[nf] & self.has_sol[nf]]
+            cur = nf[~np.isin(nf, pred) & ~self.current_jac[nf]]
+            halve = nf[~np.isin(nf, pred) & ~np.isin(nf, cur)]
+            if pred.size:
+                self._jac(self.t_new[pred], self.y[pred] + self.Z0[pred, -1], pred)
+                self.current_jac[pred] = False
+                self.tried_predicted[pred] = True
+            if cur.size:
+                self._jac(self.t[cur], self.y[cur], cur)
+                self.current_jac[cur] = True
+                self.tried_predicted[cur] = True
+            self.h_abs[halve] *= 0.5
+            self.new_h[halve] = True
+        # ---- Newton converged: error estimate, accept or reject
+        cpos = np.nonzero(conv & alive)[0]
+        if cpos.size == 0:
+            return cpos
+        cv = act[cpos]
+        Zc = Z[cpos]
+        h = self.h[cv]
+        y, y_new = self.y[cv], self.y[cv] + Zc[:, -1]
+        ZE = np.einsum("ksn,s->kn", Zc, E) / h[:, None]
+        need = [i for i in cv if self.errsys[i] is None or self.err_h[i] != self.h[i]]
+        if need:
+            need = np.array(need)
+            s = self.alg.error_system(self.J.get(need), MU_REAL / self.h[need])
+            self.nlu[need] += 1
+            for j, i in enumerate(need):
+                self.errsys[i] = _subset(s, [j])
+                self.err_h[i] = self.h[i]
+        s = _concat([self.errsys[i] for i in cv])
+        error = self.alg.error_solve(s, self.f[cv] + ZE)
+        scale = self.atol[cv] + np.maximum(np.abs(y), np.abs(y_new)) * self.rtol[cv, None]
+        err = _rms(error / scale)
+        m = self.newton_maxiter
+        safety = 0.9 * (2 * m + 1) / (2 * m + n_it[cpos])
+        redo = np.nonzero(self.rejected[cv] & (err > 1.0))[0]
+        if redo.size:
+            f2 = self._fun1(self.t[cv[redo]], y[redo] + error[redo], cv[redo])
+            e2 = self.alg.error_solve(_subset(s, redo), f2 + ZE[redo])
+            error[redo] = e2
+            err[redo] = _rms(e2 / scale[redo])
+        rej = err > 1.0
+        if rej.any():
+            rj = cv[rej]
+            fac = _predict_factor(self.h_abs[rj], self.h_abs_old[rj], err[rej], self.err_old[rj])
+            self.h_abs[rj] *= np.maximum(MIN_FACTOR, safety[rej] * fac)
+            self.rejected[rj] = True
+            self.n_rejected[rj] += 1
+            self.new_h[rj] = True
+        ok = ~rej
+        if not ok.any():
+            return np.zeros(0, dtype=np.int64)
+        ac = cv[ok]
+        err_a, h_a = err[ok], self.h_abs[ac]
+        recompute = (n_it[cpos][ok] > 2) & (rate[cpos][ok] > 1e-3)
+        fac = np.minimum(MAX_FACTOR, safety[ok] * _predict_factor(h_a, self.h_abs_old[ac], err_a,
+                                                                  self.err_old[ac]))
+        fac = np.where(~recompute & (fac < 1.2), 1.0, fac)
+        t_new, yn = self.t_new[ac], y_new[ok]
+        f_new = self._fun1(t_new, yn, ac)
+        fin = self._check_finite(f_new, ac)
+        self.h_abs_old[ac], self.err_old[ac] = h_a, err_a
+        self.h_abs[ac] = h_a * fac
+        self.sol_t_old[ac], self.sol_h[ac] = self.t[ac], h[ok]
+        self.sol_y_old[ac] = y[ok]
+        self.sol_Q[ac] = Zc[ok].transpose(0, 2, 1) @ P
+        self.has_sol[ac] = True
+        self.t[ac], self.y[ac], self.f[ac] = t_new, yn, f_new
+        self.n_steps[ac] += 1
+        self.need_start[ac] = True
+        rc = ac[recompute & fin]
+        if rc.size:
+            self._jac(self.t[rc], self.y[rc], rc)
+            self.current_jac[rc] = True
+        self.current_jac[ac[~recompute]] = False
+        done = ac[(t_new >= self.t_bound[ac]) & fin]
+        self.status[done] = FINISHED
+        return ac[fin]
+
+
+def _concat(items: list[dict[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key in items[0]:
+        v0 = items[0][key]
+        if isinstance(v0, list):
+            out[key] = [x for it in items for x in it[key]]
         else:
-            self.current_jac = False
-        self.h_abs_old, self.error_norm_old = h_abs, err
-        self.h_abs = h_abs * fac
-        self.sol = Dense(t, t_new, y, Z.T @ P)
-        self.t, self.y, self.f = t_new, y_new, f_new
-        self.n_steps += 1
-        if t_new >= self.t_bound:
-            self.status = "finished"
-
-    def dense_output(self) -> Dense:
-        """Interpolant of the last accepted step."""
-        assert self.sol is not None
-        return self.sol
+            out[key] = np.concatenate([it[key] for it in items])
+    return out

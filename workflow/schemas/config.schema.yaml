@@ -360,11 +360,8 @@ properties:
         description: "which body wave 'V' is in the Lighthill efficiency eta = (1 + U/V)/2 and in wave_speed_BL_per_s (model §4.4, §7 A16): 'displacement' (lateral-displacement wave) or 'curvature' (curvature wave); both speeds are always stored. A metric choice, not dynamics. Calibration round 2 (docs/model-choices.md §5): 'curvature'; default 'curvature'"
         enum: ["displacement", "curvature"]
       solver:
-        description: "integrator: 'radau' (eelpipe's Radau IIA stepper with batched stages, the structured Jacobian and block-eliminated LUs: the fast path), 'bdf' (scipy BDF with the same Jacobian), 'reference' (textbook solve_ivp Radau, dense finite-difference Jacobian); default 'radau'"
-        enum: ["radau", "bdf", "reference"]
-      newton:
-        description: "Newton linear algebra of the 'radau' solver: 'stage' (muscle terms of the Jacobian rebuilt per stage and iteration, robust across the Hill regime switches) or 'simplified' (one frozen Jacobian, classical RADAU5); default 'stage'"
-        enum: ["stage", "simplified"]
+        description: "integrator: 'radau' (eelpipe's ensemble Radau IIA stepper with the structured Jacobian and block-eliminated LUs: the fast path; several cases may share one run without changing each other's numbers) or 'reference' (textbook solve_ivp Radau, dense finite-difference Jacobian, fixed end time, for benchmarks); default 'radau'"
+        enum: ["radau", "reference"]
       rtol:
         description: "solver relative tolerance; default 0.001"
         type: number
