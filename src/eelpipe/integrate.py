@@ -113,6 +113,11 @@ class _CaseRun:
         self.message = f"t_max_s = {self.t_bound} reached before the steady criterion"
         self.done = False
         self.wall_s = 0.0
+        self.m_span = max(1, int(np.ceil(p.steady_span_s * p.freq_Hz - 1e-9)))
+        self.k_ref = 0                          # cycle of the last (possible) speed restart
+        self.n_restarts = 0
+        self.restarts: list[tuple[float, float]] = []
+        self.pending_restart: tuple[float, Array] | None = None
 
     def finish(self, status: str, message: str) -> None:
         self.status, self.message, self.done = status, message, True
@@ -139,14 +144,8 @@ class _CaseRun:
                             f"psi_fold_rad at joint {j + 1} (s = {ch.body.s_joint[j]:.4g} m), "
                             f"t = {t_new:.6g} s")
                 return
-        dt = p.dt_out_s
-        last_n = int(np.floor(t_new / dt + 1e-9))
-        if last_n >= self.next_n:
-            tt = np.arange(self.next_n, last_n + 1) * dt
-            self.t_samples.append(tt)
-            self.y_samples.append(dense(tt))
-            self.next_n = last_n + 1
         T = self.T
+        restart = None
         while self.t_cyc[-1] + T <= t_new + 1e-12:
             tk = self.t_cyc[-1] + T
             yk = dense(np.array([min(tk, t_new)]))[0]
@@ -158,17 +157,71 @@ class _CaseRun:
             self.cycle_speeds.append(U)
             if self.progress is not None:
                 self.progress(tk, U, k)
-            if self.t_end_s is None and k >= max(p.min_cycles, 2) and tk >= p.t_min_s - 1e-12:
-                U_prev = self.cycle_speeds[-2]
-                if abs(U - U_prev) <= p.steady_tol * max(U, 1e-12):
-                    self.finish("ok", f"steady after {k} cycles: cycle speed changed by "
-                                f"{abs(U - U_prev) / max(U, 1e-12):.2e} (tol {p.steady_tol})")
-                    return
-        if finished:
+            if self.t_end_s is not None:
+                continue
+            if self._steady(k, tk):
+                break
+            restart = self._restart(k, tk, yk, d)
+            if restart is not None:
+                break
+        dt = p.dt_out_s
+        t_stop = t_new if restart is None else restart[0]
+        last_n = int(np.floor(t_stop / dt + 1e-9))
+        if last_n >= self.next_n:
+            tt = np.arange(self.next_n, last_n + 1) * dt
+            self.t_samples.append(tt)
+            self.y_samples.append(dense(tt))
+            self.next_n = last_n + 1
+        if restart is not None:
+            self.pending_restart = restart
+            return
+        if finished and not self.done:
             if self.t_end_s is not None:
                 self.finish("ok", f"fixed end time {self.t_end_s} s reached")
             else:
                 self.done = True
+
+    # ---- steady state and speed restarts (docs/model.md §4.3) ------------------------------------
+    def _steady(self, k: int, tk: float) -> bool:
+        """The steady criterion at the end of cycle k: the cycle speed changed by less than
+        steady_tol (relative) over the last m = ceil(steady_span_s f) cycles, all of them after
+        the last speed restart, and avg_cycles whole cycles since it (the analysis window)."""
+        p, m = self.p, self.m_span
+        k_ref = self.k_ref
+        if k < max(p.min_cycles, 2, k_ref + p.avg_cycles, k_ref + 1 + m) or tk < p.t_min_s - 1e-12:
+            return False
+        U, U_prev = self.cycle_speeds[k - 1], self.cycle_speeds[k - 1 - m]
+        change = abs(U - U_prev) / max(U, 1e-12)
+        if change <= p.steady_tol:
+            self.finish("ok", f"steady after {k} cycles: cycle speed changed by {change:.2e} over "
+                        f"{m} cycle(s) (tol {p.steady_tol})")
+            return True
+        return False
+
+    def _restart(self, k: int, tk: float, yk: Array, d: Array,
+                 ) -> tuple[float, Array] | None:
+        """At cycle k_ref + 3m, extrapolate the cycle speed (Aitken delta^2 on U(k-2m), U(k-m),
+        U(k)) and return (t_k, state with the velocity shifted along the last cycle's COM
+        displacement by the predicted remaining change), or None."""
+        p, m = self.p, self.m_span
+        if self.n_restarts >= p.speed_restarts or k != self.k_ref + 3 * m:
+            return None
+        U0, U1, U2 = (self.cycle_speeds[j - 1] for j in (k - 2 * m, k - m, k))
+        d1, d2 = U1 - U0, U2 - U1
+        self.k_ref = k                         # the next opportunity is 3m cycles later
+        self.n_restarts += 1
+        # only a monotone, contracting approach is extrapolated
+        if not (d1 * d2 > 0.0 and abs(d2) < 0.95 * abs(d1)) or U2 <= 0.0:
+            return None
+        dU = -d2 * d2 / (d2 - d1)
+        if abs(dU) <= p.steady_tol * U2 or abs(dU) > 5.0 * U2:
+            return None
+        e = d / max(float(np.hypot(*d)), 1e-300)
+        y = yk.copy()
+        nq = self.chain.nq
+        y[nq:nq + 2] += dU * e                 # a uniform velocity shift of every link
+        self.restarts.append((tk, dU))
+        return tk, y
 
     def result(self, solver: EnsembleRadau, i: int) -> SimResult:
         t_all = np.concatenate(self.t_samples)
@@ -178,7 +231,9 @@ class _CaseRun:
                  "n_newton_iter": float(solver.n_iter[i]),
                  "n_rejected": float(solver.n_rejected[i]),
                  "n_newton_fail": float(solver.n_newton_fail[i]),
-                 "wall_time_s": self.wall_s, "t_end_s": float(self.t_cyc[-1])}
+                 "wall_time_s": self.wall_s, "t_end_s": float(self.t_cyc[-1]),
+                 "speed_restart_t_s": self.restarts[-1][0] if self.restarts else float("nan"),
+                 "speed_restart_dU_m_s": sum(r[1] for r in self.restarts)}
         if self.status == "ok" and self.t_end_s is None:
             # drop samples beyond the last cycle boundary when we stopped on steady state
             keep = t_all <= self.t_cyc[-1] + 1e-9
@@ -259,6 +314,13 @@ def _simulate_ensemble(params: list[ModelParams], chains: list[Chain],
             r = runs[i]
             r.after_step(float(solver.t[i]), solver.y[i], lambda tt, i=i: solver.dense(i, tt),
                          bool(solver.status[i] != RUNNING))
+        todo = [i for i in accepted if runs[i].pending_restart is not None]
+        if todo:
+            ids = np.array(todo)
+            solver.restart(ids, np.array([runs[i].pending_restart[0] for i in todo]),
+                           np.stack([runs[i].pending_restart[1] for i in todo]))
+            for i in todo:
+                runs[i].pending_restart = None
         for i in np.nonzero(active & (solver.status == FAILED))[0]:
             runs[i].finish("diverged" if solver.blown_up[i] else "solver_failed",
                            solver.message[i])

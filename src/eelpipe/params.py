@@ -153,16 +153,28 @@ class ModelParams:
                            minimum=0.0, exclusive_min=True)
     dt_out_s: float = _p(1.0e-3, "s", "output interval in the analysis window", minimum=0.0,
                          exclusive_min=True)
-    t_min_s: float = _p(12.0, "s", "minimum simulated time before steady state may be declared",
+    t_min_s: float = _p(0.0, "s", "minimum simulated time before steady state may be declared "
+                        "(12 s until MODEL_VERSION 5, when every run relaxed from rest; the "
+                        "speed restart makes the floor unnecessary: docs/model.md §4.3)",
                         minimum=0.0)
     t_max_s: float = _p(60.0, "s", "maximum simulated time (60 s = 30 cycles at the lowest swept "
-                        "f = 0.5 Hz, so min_cycles = 20 leaves 10 chances to be steady; "
-                        "40 s until MODEL_VERSION 5 gave 0.5 Hz cases a single one)",
-                        minimum=0.0, exclusive_min=True)
-    min_cycles: int = _p(20, "1", "minimum number of cycles before steady state", minimum=1)
-    steady_tol: float = _p(2.0e-3, "1", "steady when cycle-mean speed changes by less than this "
-                           "(relative) between consecutive cycles", minimum=0.0,
-                           exclusive_min=True)
+                        "f = 0.5 Hz)", minimum=0.0, exclusive_min=True)
+    min_cycles: int = _p(1, "1", "minimum number of cycles before steady state (20 until "
+                         "MODEL_VERSION 5; with speed_restarts = 0 use t_min_s = 12 and "
+                         "min_cycles = 20 as then)", minimum=1)
+    steady_tol: float = _p(2.0e-3, "1", "steady when the cycle-mean speed changes by less than "
+                           "this (relative) over steady_span_s", minimum=0.0, exclusive_min=True)
+    steady_span_s: float = _p(1.0, "s", "time span of the steady criterion and of the speed "
+                              "restart's samples: m = ceil(steady_span_s f) cycles (one cycle "
+                              "at f <= 1 Hz, so the criterion there is the per-cycle one of "
+                              "MODEL_VERSION <= 5; at 5 Hz five cycles, so a drift of steady_tol "
+                              "per cycle is no longer called steady)", minimum=0.0,
+                              exclusive_min=True)
+    speed_restarts: int = _p(2, "1", "Aitken restarts of the forward speed (docs/model.md §4.3): "
+                             "after 3 m cycles the cycle speeds U(k-2m), U(k-m), U(k) are "
+                             "extrapolated (Aitken delta^2) and the body's velocity is shifted "
+                             "along the swimming direction by the predicted remaining change; "
+                             "0 = relax from rest as until MODEL_VERSION 5", minimum=0)
     avg_cycles: int = _p(5, "1", "cycles averaged for the metrics", minimum=1)
     buckling_rule: str = _p("fold", "", "when a run stops as 'buckled': 'fold' = some joint angle "
                             "|psi_j| exceeds psi_fold_rad (the chain has folded; K_eff <= 0 alone "
