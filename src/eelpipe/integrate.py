@@ -206,6 +206,8 @@ class _CaseRun:
         p, m = self.p, self.m_span
         if self.n_restarts >= p.speed_restarts or k != self.k_ref + 3 * m:
             return None
+        if tk + p.avg_cycles * self.T > self.t_bound + 1e-9:
+            return None                        # no room left for an analysis window after it
         U0, U1, U2 = (self.cycle_speeds[j - 1] for j in (k - 2 * m, k - m, k))
         d1, d2 = U1 - U0, U2 - U1
         self.k_ref = k                         # the next opportunity is 3m cycles later

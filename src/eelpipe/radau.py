@@ -380,7 +380,7 @@ class EnsembleRadau:
         d0, d1 = _rms(y0 / scale), _rms(f / scale)
         with np.errstate(divide="ignore", invalid="ignore"):
             h0 = np.where((d0 < 1e-5) | (d1 < 1e-5), 1e-6, 0.01 * d0 / d1)
-        h0 = np.minimum(h0, self.t_bound[idx] - self.t[idx])
+        h0 = np.maximum(np.minimum(h0, self.t_bound[idx] - self.t[idx]), 1e-12)
         f1 = self._fun1(self.t[idx] + h0, y0 + h0[:, None] * f, idx)
         d2 = _rms((f1 - f) / scale) / h0
         with np.errstate(divide="ignore"):
@@ -553,6 +553,7 @@ class EnsembleRadau:
         error = self.alg.error_solve(s, self.f[cv] + ZE)
         scale = self.atol[cv] + np.maximum(np.abs(y), np.abs(y_new)) * self.rtol[cv, None]
         err = _rms(error / scale)
+        err[~np.isfinite(err)] = np.inf        # a non-finite estimate rejects the step
         m = self.newton_maxiter
         safety = 0.9 * (2 * m + 1) / (2 * m + n_it[cpos])
         redo = np.nonzero(self.rejected[cv] & (err > 1.0))[0]
@@ -560,7 +561,8 @@ class EnsembleRadau:
             f2 = self._fun1(self.t[cv[redo]], y[redo] + error[redo], cv[redo])
             e2 = self.alg.error_solve(_subset(s, redo), f2 + ZE[redo])
             error[redo] = e2
-            err[redo] = _rms(e2 / scale[redo])
+            e2n = _rms(e2 / scale[redo])
+            err[redo] = np.where(np.isfinite(e2n), e2n, np.inf)
         rej = err > 1.0
         if rej.any():
             rj = cv[rej]

@@ -1,0 +1,174 @@
+"""Sweep throughput: a seeded sample of the full config's cases, three ways, side by side.
+
+(a) ``per-process``: one ``eelpipe simulate`` process per case, two at a time (what
+    ``snakemake -j2`` runs today: imports, calcium table and integration per job);
+(b) ``ensemble``: the same cases split into two processes, each integrating its half with
+    :func:`eelpipe.integrate.simulate_cases` (one ensemble per structure);
+(c) ``from-rest`` (``--from-rest``): one process per case with ``speed_restarts = 0`` and the
+    MODEL_VERSION 5 floors (``t_min_s = 12``, ``min_cycles = 20``): the runs that relax from
+    rest, to show that the speed restart gives the same numbers.
+
+Prints wall time, core-seconds, cases per minute, the full config extrapolated to 2 cores, and
+per-case agreement (max |dU|/U, |d eta|, |d zeta|, status changes) of (b) against (a) and of (a)
+against (c). Asserts nothing.
+
+    python benchmarks/bench_sweep.py                      # 48 cases, seed 0
+    python benchmarks/bench_sweep.py -n 96 --seed 1 --from-rest
+
+BLAS is pinned to one thread per process. The machine is shared: quote ratios measured in the
+same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+os.environ["OPENBLAS_NUM_THREADS"] = "1"
+os.environ["OMP_NUM_THREADS"] = "1"
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+FROM_REST = ["--set", "speed_restarts=0", "--set", "t_min_s=12", "--set", "min_cycles=20"]
+
+
+def full_config_cases() -> list[str]:
+    """Case ids of config/config.yaml, from a Snakemake dry run."""
+    out = subprocess.run(["snakemake", "-n", "-p", "--forceall"], cwd=REPO,
+                         capture_output=True, text=True, check=True).stdout
+    return sorted(set(re.findall(r"results/cases/(E[^ ]+?)\.nc", out)))
+
+
+def simulate_args(cid: str) -> list[str]:
+    from eelpipe.params import fmt_num, parse_case_id
+
+    p = parse_case_id(cid)
+    args = ["--E-Pa", fmt_num(p["E_Pa"]), "--D", fmt_num(p["D"]), "--freq-Hz",
+            fmt_num(p["freq_Hz"]), "--mu-Pa-s", fmt_num(p["mu_b_Pa_s"]), "--n-links",
+            str(p["n_links"])]
+    return args + ([] if p["fluid"] else ["--no-fluid"])
+
+
+def per_process(cases: list[str], out: Path, extra: list[str]) -> tuple[float, float]:
+    """Two workers, one ``eelpipe simulate`` process per case; (wall s, core s)."""
+    def one(cid: str) -> float:
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "eelpipe.cli", "simulate", *simulate_args(cid),
+                        *extra, "--quiet", "--out", str(out / f"{cid}.nc")], check=True,
+                       capture_output=True)
+        return time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    with ThreadPoolExecutor(2) as ex:
+        core = sum(ex.map(one, cases))
+    return time.perf_counter() - t0, core
+
+
+ENSEMBLE_SCRIPT = """
+import sys, time
+from pathlib import Path
+from threadpoolctl import threadpool_limits
+from eelpipe import io
+from eelpipe.integrate import simulate_cases
+from eelpipe.params import ModelParams, parse_case_id
+out = Path(sys.argv[1]); cases = sys.argv[2:]
+t0 = time.perf_counter()
+with threadpool_limits(limits=1, user_api="blas"):
+    res = simulate_cases([ModelParams(**parse_case_id(c)) for c in cases])
+    for c, r in zip(cases, res):
+        io.write_case(io.build_case(r), out / f"{c}.nc")
+print(time.perf_counter() - t0)
+"""
+
+
+def ensemble(cases: list[str], out: Path) -> tuple[float, float]:
+    """The cases in two processes of one ensemble run each; (wall s, core s)."""
+    halves = [cases[0::2], cases[1::2]]
+    t0 = time.perf_counter()
+    procs = [subprocess.Popen([sys.executable, "-c", ENSEMBLE_SCRIPT, str(out), *h],
+                              stdout=subprocess.PIPE, text=True) for h in halves if h]
+    core = 0.0
+    for pr in procs:
+        stdout, _ = pr.communicate()
+        if pr.returncode:
+            raise SystemExit("ensemble process failed")
+        core += float(stdout.split()[-1])
+    return time.perf_counter() - t0, core
+
+
+def metrics(folder: Path, cases: list[str]) -> dict[str, dict]:
+    from eelpipe import io
+
+    rows = {}
+    for c in cases:
+        ds = io.read_case(folder / f"{c}.nc")
+        m = io.scalar_metrics(ds)
+        rows[c] = {"status": ds.attrs["status"], "U": m.get("speed_BL_per_s"),
+                   "eta": m.get("efficiency"), "zeta": m.get("traveling_index"),
+                   "t_end": float(ds.attrs["t_end_s"])}
+    return rows
+
+
+def agreement(a: dict, b: dict, label: str) -> None:
+    dU, de, dz, changed = [], [], [], []
+    for c in a:
+        if a[c]["status"] != b[c]["status"]:
+            changed.append(f"{c}: {b[c]['status']} -> {a[c]['status']}")
+            continue
+        if a[c]["U"] is None or b[c]["U"] is None or not np.isfinite(a[c]["U"]):
+            continue
+        dU.append(abs(a[c]["U"] - b[c]["U"]) / max(abs(b[c]["U"]), 1e-4))
+        de.append(abs(a[c]["eta"] - b[c]["eta"]))
+        dz.append(abs(a[c]["zeta"] - b[c]["zeta"]))
+    print(f"  {label}: {len(dU)} cases with metrics; max |dU|/U = {max(dU, default=0):.2e}, "
+          f"max |d eta| = {max(de, default=0):.2e}, max |d zeta| = {max(dz, default=0):.2e}; "
+          f"status changes: {len(changed)}")
+    for line in changed:
+        print("    " + line)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("-n", type=int, default=48, help="cases in the sample (default 48)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--from-rest", action="store_true", help="also run (c), the slow baseline")
+    args = ap.parse_args()
+    everything = full_config_cases()
+    rng = np.random.default_rng(args.seed)
+    sample = sorted(rng.choice(everything, size=min(args.n, len(everything)), replace=False))
+    n_full = len(everything)
+    print(f"sample: {len(sample)} of the full config's {n_full} cases (seed {args.seed})")
+    with tempfile.TemporaryDirectory() as tmp:
+        dirs = {k: Path(tmp) / k for k in ("per-process", "ensemble", "from-rest")}
+        for d in dirs.values():
+            d.mkdir()
+        timing = {"per-process": per_process(sample, dirs["per-process"], []),
+                  "ensemble": ensemble(sample, dirs["ensemble"])}
+        if args.from_rest:
+            timing["from-rest"] = per_process(sample, dirs["from-rest"], FROM_REST)
+        rows = {k: metrics(dirs[k], sample) for k in timing}
+    print(f"{'path':<12} {'wall s':>8} {'core s':>8} {'cases/min':>10} {'full config, 2 cores':>22}"
+          f" {'mean t_end s':>13}")
+    for k, (wall, core) in timing.items():
+        t_end = np.mean([r["t_end"] for r in rows[k].values()])
+        print(f"{k:<12} {wall:8.1f} {core:8.1f} {60 * len(sample) / wall:10.1f} "
+              f"{wall * n_full / len(sample) / 60:19.1f} min {t_end:13.2f}")
+    base = timing["per-process"][0]
+    for k, (wall, _) in timing.items():
+        print(f"  wall ratio per-process / {k}: {base / wall:.2f}")
+    print("agreement:")
+    agreement(rows["ensemble"], rows["per-process"], "ensemble vs per-process")
+    if "from-rest" in rows:
+        agreement(rows["per-process"], rows["from-rest"], "speed restart vs from rest")
+
+
+if __name__ == "__main__":
+    main()
