@@ -1,12 +1,12 @@
 """Per-case speed of the simulator: prints a table, asserts nothing.
 
-For each case: (1) the fast path from rest to the steady state (what a sweep job does);
+For each case: (1) the fast path from rest to the steady state (what a sweep job does), and
+beside it (``rest s``, ``U rest``) the same case relaxing from rest without the speed restart
+(``speed_restarts = 0`` with the MODEL_VERSION 5 floors ``t_min_s = 12``, ``min_cycles = 20``);
 (2) fast and reference paths side by side over the same fixed window ``--t-ratio`` s (the
 textbook ``solve_ivp(method="Radau")`` with scipy's dense finite-difference Jacobian, same
 rtol/atol, same right-hand side), their wall times, RHS evaluations, ratio, and the relative
-difference of the COM displacement between the two (same accuracy check). The column
-``simpl s`` is the fast path with the classical simplified Newton (``newton=simplified``) over
-the same window. A case that buckles stops at the fold on the fast path, while the reference
+difference of the COM displacement between the two (same accuracy check). A case that buckles stops at the fold on the fast path, while the reference
 path has no buckling check: its ratio is not a like-for-like comparison.
 
     python benchmarks/bench_case.py                  # all cases
@@ -70,19 +70,19 @@ def main() -> None:
             row = {"case": name, "status": full.status, "t_end_s": full.stats["t_end_s"],
                    "wall_full_s": wall_full, "nfev_full": full.stats["nfev"],
                    "speed_BL_per_s": float(ds.speed_BL_per_s)}
+            t0 = time.perf_counter()
+            rest = simulate_case(p.replace(speed_restarts=0, t_min_s=12.0, min_cycles=20))
+            row.update({"wall_rest_s": time.perf_counter() - t0,
+                        "speed_rest": float(io.build_dataset(rest).speed_BL_per_s)})
             if not args.no_reference:
                 t0 = time.perf_counter()
                 fast = simulate_case(p, t_end_s=args.t_ratio)
                 w_fast = time.perf_counter() - t0
                 t0 = time.perf_counter()
-                simp = simulate_case(p.replace(newton="simplified"), t_end_s=args.t_ratio)
-                w_simp = time.perf_counter() - t0
-                t0 = time.perf_counter()
                 ref = simulate_case(p.replace(solver="reference"), t_end_s=args.t_ratio)
                 w_ref = time.perf_counter() - t0
                 d_f, d_r = _displacement(fast), _displacement(ref)
                 row.update({"wall_fast_s": w_fast, "nfev_fast": fast.stats["nfev"],
-                            "wall_simp_s": w_simp, "nfev_simp": simp.stats["nfev"],
                             "wall_ref_s": w_ref, "nfev_ref": ref.stats["nfev"],
                             "ratio": w_ref / w_fast,
                             "disp_rel_diff": abs(d_f - d_r) / max(d_r, 1e-300)})
@@ -93,14 +93,16 @@ def main() -> None:
 def _print(rows: list[dict]) -> None:
     print()
     print(f"{'case':9s} {'status':10s} {'t_end':>6s} {'wall s':>8s} {'RHS evals':>10s} "
-          f"{'U BL/s':>8s} | {'fast s':>7s} {'simpl s':>7s} {'ref s':>8s} {'ref RHS':>9s} "
+          f"{'U BL/s':>8s} {'rest s':>7s} {'U rest':>8s} | {'fast s':>7s} {'ref s':>8s} "
+          f"{'ref RHS':>9s} "
           f"{'ratio':>6s} "
           f"{'disp diff':>9s}")
     for r in rows:
         line = (f"{r['case']:9s} {r['status']:10s} {r['t_end_s']:6.1f} {r['wall_full_s']:8.2f} "
-                f"{r['nfev_full']:10.0f} {r['speed_BL_per_s']:8.4f} |")
+                f"{r['nfev_full']:10.0f} {r['speed_BL_per_s']:8.4f} {r['wall_rest_s']:7.2f} "
+                f"{r['speed_rest']:8.4f} |")
         if "ratio" in r:
-            line += (f" {r['wall_fast_s']:7.2f} {r['wall_simp_s']:7.2f} {r['wall_ref_s']:8.2f} "
+            line += (f" {r['wall_fast_s']:7.2f} {r['wall_ref_s']:8.2f} "
                      f"{r['nfev_ref']:9.0f} "
                      f"{r['ratio']:6.1f} {r['disp_rel_diff']:9.1e}")
         print(line, flush=True)

@@ -284,7 +284,7 @@ def _attrs(res: Any) -> dict[str, Any]:
         "model_version": MODEL_VERSION,
     }
     for k in ("nfev", "njev", "nlu", "n_steps", "n_rejected", "n_newton_fail", "n_newton_iter",
-              "wall_time_s", "t_end_s"):
+              "wall_time_s", "t_end_s", "speed_restart_t_s", "speed_restart_dU_m_s"):
         attrs[k] = float(res.stats.get(k, float("nan")))
     for k, v in p.as_dict().items():
         attrs[f"param_{k}"] = int(v) if isinstance(v, bool) else v

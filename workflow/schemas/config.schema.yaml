@@ -375,21 +375,29 @@ properties:
         type: number
         exclusiveMinimum: 0.0
       t_min_s:
-        description: "minimum simulated time before steady state may be declared [s]; default 12.0"
+        description: "minimum simulated time before steady state may be declared (12 s until MODEL_VERSION 5, when every run relaxed from rest; the speed restart makes the floor unnecessary: docs/model.md §4.3) [s]; default 0.0"
         type: number
         minimum: 0.0
       t_max_s:
-        description: "maximum simulated time (60 s = 30 cycles at the lowest swept f = 0.5 Hz, so min_cycles = 20 leaves 10 chances to be steady; 40 s until MODEL_VERSION 5 gave 0.5 Hz cases a single one) [s]; default 60.0"
+        description: "maximum simulated time (60 s = 30 cycles at the lowest swept f = 0.5 Hz) [s]; default 60.0"
         type: number
         exclusiveMinimum: 0.0
       min_cycles:
-        description: "minimum number of cycles before steady state; default 20"
+        description: "minimum number of cycles before steady state (20 until MODEL_VERSION 5; with speed_restarts = 0 use t_min_s = 12 and min_cycles = 20 as then); default 1"
         type: integer
         minimum: 1
       steady_tol:
-        description: "steady when cycle-mean speed changes by less than this (relative) between consecutive cycles; default 0.002"
+        description: "steady when the cycle-mean speed changes by less than this (relative) over steady_span_s; default 0.002"
         type: number
         exclusiveMinimum: 0.0
+      steady_span_s:
+        description: "time span of the steady criterion and of the speed restart's samples: m = ceil(steady_span_s f) cycles (one cycle at f <= 1 Hz, so the criterion there is the per-cycle one of MODEL_VERSION <= 5; at 5 Hz five cycles, so a drift of steady_tol per cycle is no longer called steady) [s]; default 1.0"
+        type: number
+        exclusiveMinimum: 0.0
+      speed_restarts:
+        description: "Aitken restarts of the forward speed (docs/model.md §4.3): after 3 m cycles the cycle speeds U(k-2m), U(k-m), U(k) are extrapolated (Aitken delta^2) and the body's velocity is shifted along the swimming direction by the predicted remaining change; 0 = relax from rest as until MODEL_VERSION 5; default 2"
+        type: integer
+        minimum: 0
       avg_cycles:
         description: "cycles averaged for the metrics; default 5"
         type: integer
