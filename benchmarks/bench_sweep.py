@@ -133,6 +133,14 @@ def agreement(a: dict, b: dict, label: str) -> None:
           f"status changes: {len(changed)}")
     for line in changed:
         print("    " + line)
+    worst = sorted((c for c in a if c not in [x.split(":")[0] for x in changed]
+                    and a[c]["U"] is not None and b[c]["U"] is not None
+                    and np.isfinite(a[c]["U"]) and abs(a[c]["U"] - b[c]["U"])
+                    > 5e-3 * max(abs(b[c]["U"]), 1e-4)),
+                   key=lambda c: -abs(a[c]["U"] / b[c]["U"] - 1))
+    for c in worst:
+        print(f"    |dU|/U > 5e-3: {c}: U {a[c]['U']:.5f} (t_end {a[c]['t_end']:.1f} s) vs "
+              f"{b[c]['U']:.5f} (t_end {b[c]['t_end']:.1f} s)")
 
 
 def main() -> None:
@@ -140,6 +148,8 @@ def main() -> None:
     ap.add_argument("-n", type=int, default=48, help="cases in the sample (default 48)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--from-rest", action="store_true", help="also run (c), the slow baseline")
+    ap.add_argument("--no-per-process", action="store_true",
+                    help="skip (a) (then (b) is compared with (c))")
     args = ap.parse_args()
     everything = full_config_cases()
     rng = np.random.default_rng(args.seed)
@@ -150,8 +160,10 @@ def main() -> None:
         dirs = {k: Path(tmp) / k for k in ("per-process", "ensemble", "from-rest")}
         for d in dirs.values():
             d.mkdir()
-        timing = {"per-process": per_process(sample, dirs["per-process"], []),
-                  "ensemble": ensemble(sample, dirs["ensemble"])}
+        timing = {}
+        if not args.no_per_process:
+            timing["per-process"] = per_process(sample, dirs["per-process"], [])
+        timing["ensemble"] = ensemble(sample, dirs["ensemble"])
         if args.from_rest:
             timing["from-rest"] = per_process(sample, dirs["from-rest"], FROM_REST)
         rows = {k: metrics(dirs[k], sample) for k in timing}
@@ -161,13 +173,15 @@ def main() -> None:
         t_end = np.mean([r["t_end"] for r in rows[k].values()])
         print(f"{k:<12} {wall:8.1f} {core:8.1f} {60 * len(sample) / wall:10.1f} "
               f"{wall * n_full / len(sample) / 60:19.1f} min {t_end:13.2f}")
-    base = timing["per-process"][0]
+    ref = "per-process" if "per-process" in timing else "ensemble"
     for k, (wall, _) in timing.items():
-        print(f"  wall ratio per-process / {k}: {base / wall:.2f}")
+        if k != ref:
+            print(f"  wall ratio {k} / {ref}: {wall / timing[ref][0]:.2f}")
     print("agreement:")
-    agreement(rows["ensemble"], rows["per-process"], "ensemble vs per-process")
+    if "per-process" in rows:
+        agreement(rows["ensemble"], rows["per-process"], "ensemble vs per-process")
     if "from-rest" in rows:
-        agreement(rows["per-process"], rows["from-rest"], "speed restart vs from rest")
+        agreement(rows["ensemble"], rows["from-rest"], "speed restart vs from rest")
 
 
 if __name__ == "__main__":

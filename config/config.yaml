@@ -45,6 +45,10 @@ case_defaults:
 # Override any of them here, e.g. {muscle_model: caf_only}.
 sim_overrides: {}
 
+# Simulate jobs: the cases are dealt into this many ensemble jobs by a hash of the case id
+# (adding a case reruns one job); 0 = one job per case. See config/README.md.
+sim_jobs: 64
+
 grids:
   # Fig 3: muscle force over one activation cycle (muscle model alone, no simulation).
   fig03:

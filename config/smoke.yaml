@@ -19,6 +19,9 @@ case_defaults:
   mu_b_Pa_s: 3000.0
   n_links: 40
 
+# 22 cases in 6 ensemble jobs (the full config: 64), so the jobs integrate several cases each.
+sim_jobs: 6
+
 # Short runs: steady-state test after 2 s / 2 cycles, stop at 3 s, metrics over the last cycle.
 sim_overrides:
   t_min_s: 2.0

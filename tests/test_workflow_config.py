@@ -58,6 +58,23 @@ def job_counts(output: str) -> dict[str, int]:
     return counts
 
 
+def simulated_cases(output: str) -> list[str]:
+    """Case ids in the simulate jobs' shell commands of a dry run with -p (one entry per
+    simulation: `eelpipe simulate-cases ID ... --out-dir` or `eelpipe simulate ... --out`)."""
+    ids = []
+    for line in output.splitlines():
+        if "eelpipe simulate-cases " in line:
+            words = line.split("eelpipe simulate-cases ", 1)[1].split()
+            ids += [w for w in words if re.fullmatch(r"E\S+_(water|dry)", w)]
+        elif "eelpipe simulate " in line:
+            ids += re.findall(r"--out results/cases/(\S+)\.nc", line)
+    return ids
+
+
+def simulate_jobs(counts: dict[str, int]) -> int:
+    return sum(v for k, v in counts.items() if k == "simulate" or k.startswith("simulate_"))
+
+
 SMOKE_TEXT = (REPO / "config" / "smoke.yaml").read_text()
 
 
@@ -103,7 +120,7 @@ def test_bad_config_is_rejected_naming_the_key(wf, name):
     assert res.returncode != 0, out
     for fragment in expected:
         assert fragment in out, f"{fragment!r} not in:\n{out}"
-    assert "simulate" not in job_stats_or_empty(out)
+    assert simulate_jobs(job_stats_or_empty(out)) == 0
 
 
 def job_stats_or_empty(out: str) -> dict[str, int]:
@@ -236,13 +253,17 @@ def expected_cases(config: dict) -> set[str]:
 
 
 def test_full_config_dry_run_counts_unique_cases(wf):
-    res = snakemake(wf, "-n")
+    res = snakemake(wf, "-n", "-p")
     out = res.stdout + res.stderr
     assert res.returncode == 0, out
     counts = job_counts(out)
     config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
     n_expected = len(expected_cases(config))
-    assert counts["simulate"] == n_expected
+    cases = simulated_cases(out)
+    assert len(cases) == len(set(cases)) == n_expected        # every case once
+    assert set(cases) == expected_cases(config)
+    # dealt into at most sim_jobs (64) ensemble jobs
+    assert "simulate" not in counts and simulate_jobs(counts) <= 64
     assert 1000 <= n_expected <= 1500
     assert counts["aggregate"] == 1 and counts["all"] == 1
     for name in TARGETS:
@@ -253,24 +274,38 @@ def test_full_config_dry_run_counts_unique_cases(wf):
 
 
 def test_smoke_config_dry_run_runs_every_rule(wf):
-    res = snakemake(wf, "-n", "--configfile", "config/smoke.yaml")
+    res = snakemake(wf, "-n", "-p", "--configfile", "config/smoke.yaml")
     out = res.stdout + res.stderr
     assert res.returncode == 0, out
     counts = job_counts(out)
     config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
     config.update(yaml.safe_load(SMOKE_TEXT))
-    assert counts["simulate"] == len(expected_cases(config)) <= 30
+    cases = simulated_cases(out)
+    assert len(cases) == len(set(cases)) == len(expected_cases(config)) <= 30
+    assert 1 < simulate_jobs(counts) <= config["sim_jobs"] < len(cases)
     assert {"aggregate", "all", "figure_spec", *TARGETS} <= set(counts)
-    assert f"{counts['simulate']} unique cases" in SMOKE_TEXT
+    assert f"{len(cases)} unique cases" in SMOKE_TEXT
 
 
 def test_dry_run_shell_commands(wf):
     res = snakemake(wf, "-n", "-p", "--configfile", "config/smoke.yaml")
     out = res.stdout + res.stderr
     assert res.returncode == 0, out
-    assert ("eelpipe simulate --E-Pa 10000 --D 0.01 --freq-Hz 1 --mu-Pa-s 3000 --n-links 40 "
-            "--no-fluid --set avg_cycles=1 --set min_cycles=2 --set t_max_s=3.0 "
-            "--set t_min_s=2.0 --out results/cases/E10000_D0.01_f1_mu3000_N40_dry.nc") in out
+    job = [line.split("eelpipe simulate-cases ", 1)[1] for line in out.splitlines()
+           if "eelpipe simulate-cases " in line
+           and " E10000_D0.01_f1_mu3000_N40_dry " in f"{line} "]
+    assert len(job) == 1, out
+    assert job[0].endswith("--set avg_cycles=1 --set min_cycles=2 --set t_max_s=3.0 "
+                           "--set t_min_s=2.0 --out-dir results/cases > logs/simulate/"
+                           f"{job[0].split('logs/simulate/')[1]}")
+    # one case by hand still goes through `eelpipe simulate`
+    res = snakemake(wf, "-n", "-p", "--configfile", "config/smoke.yaml", "--forceall",
+                    "results/cases/E20000_D0.07_f1.5_mu3000_N40_water.nc")
+    hand = res.stdout + res.stderr
+    assert res.returncode == 0, hand
+    assert ("eelpipe simulate --E-Pa 20000 --D 0.07 --freq-Hz 1.5 --mu-Pa-s 3000 --n-links 40 "
+            "--set avg_cycles=1 --set min_cycles=2 --set t_max_s=3.0 --set t_min_s=2.0 "
+            "--out results/cases/E20000_D0.07_f1.5_mu3000_N40_water.nc") in hand
     assert ("eelpipe figure fig10 --out-prefix results/figures/fig10_speed_vs_freq "
             "--table results/tables/cases.csv --spec results/figures/specs/fig10.json") in out
     assert "eelpipe figure fig03 --out-prefix results/figures/fig03_muscle_force_shape  --spec" \
@@ -290,7 +325,7 @@ def test_unselected_figure_target_is_explained(wf):
     res = snakemake(wf, "-n", "--configfile", str(cfg))
     assert res.returncode == 0, res.stdout + res.stderr
     counts = job_counts(res.stdout + res.stderr)
-    assert "simulate" not in counts and "aggregate" not in counts and counts["fig03"] == 1
+    assert simulate_jobs(counts) == 0 and "aggregate" not in counts and counts["fig03"] == 1
     res = snakemake(wf, "-n", "fig10", "--configfile", str(cfg))  # --configfile takes nargs
     out = res.stdout + res.stderr
     assert res.returncode != 0 and "not selected" in out

@@ -58,7 +58,8 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     from_sys_argv = argv is None
     argv = sys.argv[1:] if argv is None else list(argv)
-    only = argv[0] if argv and argv[0] in _command_names() else None
+    module = argv[0].replace("-", "_") if argv else ""
+    only = module if module in _command_names() else None
     parser = build_parser(only)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

@@ -263,11 +263,14 @@ def simulate_case(p: ModelParams, progress: Callable[[float, float, int], None] 
 def simulate_cases(params: Sequence[ModelParams],
                    progress: Sequence[Callable[[float, float, int], None] | None] | None = None,
                    chains: Sequence[Chain] | None = None, t_end_s: float | None = None,
+                   on_result: Callable[[int, SimResult], None] | None = None,
                    ) -> list[SimResult]:
     """Integrate several cases from rest as ensembles; results in the order of ``params``.
 
     Cases are grouped by :attr:`Chain.structure` (one ensemble per group). ``progress[i]`` (or
-    None) is case i's per-cycle callback; ``chains`` optionally gives prebuilt chains.
+    None) is case i's per-cycle callback; ``chains`` optionally gives prebuilt chains;
+    ``on_result(i, result)`` is called as soon as case i is done (e.g. to write its file, so
+    that an interrupted run keeps what it finished).
     """
     params = list(params)
     if any(p.solver != "radau" for p in params):
@@ -280,8 +283,10 @@ def simulate_cases(params: Sequence[ModelParams],
         groups.setdefault(ch.structure, []).append(i)
     results: list[SimResult | None] = [None] * len(params)
     for members in groups.values():
+        done = None if on_result is None else \
+            (lambda j, r, members=members: on_result(members[j], r))
         out = _simulate_ensemble([params[i] for i in members], [chains[i] for i in members],
-                                 [progress[i] for i in members], t_end_s)
+                                 [progress[i] for i in members], t_end_s, done)
         for i, r in zip(members, out, strict=True):
             results[i] = r
     return [r for r in results if r is not None]
@@ -289,7 +294,9 @@ def simulate_cases(params: Sequence[ModelParams],
 
 def _simulate_ensemble(params: list[ModelParams], chains: list[Chain],
                        progress: list[Callable[[float, float, int], None] | None],
-                       t_end_s: float | None) -> list[SimResult]:
+                       t_end_s: float | None,
+                       on_result: Callable[[int, SimResult], None] | None,
+                       ) -> list[SimResult]:
     K = len(params)
     ens = ChainEnsemble(chains)
     y0 = np.stack([ch.initial_state() for ch in chains])
@@ -305,9 +312,17 @@ def _simulate_ensemble(params: list[ModelParams], chains: list[Chain],
     for r in runs:
         r.wall_s += share
     active = np.ones(K, dtype=bool)
+    results: list[SimResult | None] = [None] * K
+
+    def retire(i: int) -> None:
+        active[i] = False
+        results[i] = runs[i].result(solver, i)
+        if on_result is not None:
+            on_result(i, results[i])
+
     for i in np.nonzero(solver.status == FAILED)[0]:
         runs[i].finish("diverged", solver.message[i])
-        active[i] = False
+        retire(i)
     while active.any():
         t0 = time.perf_counter()
         n_run = int(np.count_nonzero(active))
@@ -330,14 +345,14 @@ def _simulate_ensemble(params: list[ModelParams], chains: list[Chain],
         for i in np.nonzero(active)[0]:
             runs[i].wall_s += share
             if runs[i].done:
-                active[i] = False
                 solver.status[i] = FAILED if solver.status[i] == RUNNING else solver.status[i]
+                retire(i)
             elif runs[i].wall_s > params[i].wall_limit_s:
                 runs[i].finish("timeout", f"wall time limit {params[i].wall_limit_s} s exceeded "
                                f"at t = {solver.t[i]:.4g} s")
-                active[i] = False
                 solver.status[i] = FAILED
-    return [r.result(solver, i) for i, r in enumerate(runs)]
+                retire(i)
+    return [r for r in results if r is not None]
 
 
 def _reference(p: ModelParams, chain: Chain, y0: Array, atol: Array, t_bound: float,

@@ -6,6 +6,7 @@
 # (eelpipe.params.case_id) -> results/cases/<case_id>.nc -> results/tables/* -> results/figures/*
 
 import json
+import hashlib
 import math
 import os
 import shlex
@@ -235,6 +236,23 @@ _WALL_LIMIT_MIN = math.ceil(_BASE_PARAMS.wall_limit_s / 60.0)
 
 def simulate_runtime_min(wildcards, attempt):
     return (_WALL_LIMIT_MIN + 5) * attempt
+
+
+# ---- simulate jobs: cases dealt into config["sim_jobs"] ensemble jobs by a hash of the id ------
+SIM_JOBS = int(config.get("sim_jobs", 64))
+
+
+def sim_job_of(case):
+    """The job a case belongs to: sha256 of its id modulo sim_jobs (stable: adding a case
+    changes only its own job's list)."""
+    return int(hashlib.sha256(case.encode()).hexdigest()[:12], 16) % SIM_JOBS
+
+
+SIM_CHUNKS = {}
+if SIM_JOBS > 0:
+    for _c in ALL_CASES:
+        SIM_CHUNKS.setdefault(f"sims{sim_job_of(_c):03d}", []).append(_c)
+    SIM_CHUNKS = dict(sorted(SIM_CHUNKS.items()))
 
 
 def simulate_mem_mb(wildcards, attempt):

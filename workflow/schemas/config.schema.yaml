@@ -202,6 +202,15 @@ properties:
           D: {$ref: "#/$defs/fraction"}
           freq_Hz: {$ref: "#/$defs/positive"}
 
+  sim_jobs:
+    description: >
+      How many simulate jobs the cases are dealt into, by a hash of the case id (so adding a
+      case changes one job, and a job's cases are integrated together as one ensemble,
+      `eelpipe simulate-cases`); 0 = one `eelpipe simulate` job per case.
+    type: integer
+    minimum: 0
+    default: 64
+
   sim_overrides:
     description: >
       Model parameters passed to every `eelpipe simulate` job as `--set NAME=VALUE` (and to the

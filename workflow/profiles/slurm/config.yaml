@@ -4,7 +4,7 @@
 #   export HDF5_USE_FILE_LOCKING=FALSE
 #   snakemake --workflow-profile workflow/profiles/slurm --configfile config/smoke.yaml
 #
-# Only the simulate jobs are submitted with sbatch, grouped up to 4 per SLURM job (`groups`
+# Only the simulate jobs (ensembles of cases) are submitted with sbatch, 2 per SLURM job (`group-components`
 # below). The quick rules (all, aggregate, tables, figure_spec, the figures, animation) are
 # localrules: they run on the machine where you start Snakemake, which stays there and polls
 # SLURM. Details: docs/cluster.md.
@@ -51,9 +51,9 @@ default-resources:
   - runtime=30*attempt  # minutes (sbatch -t)
 
 # No set-resources here, on purpose:
-# * the simulate rule sets its own mem_mb (1000 MB × attempt) and runtime (the simulator's
-#   wall limit `sim_overrides.wall_limit_s` + 5 min, × attempt), so SLURM never kills a
-#   simulation before it can record its own 'timeout' status;
+# * the simulate rules set their own mem_mb (1000 MB × attempt) and runtime (the simulator's
+#   wall limit `sim_overrides.wall_limit_s` + 5 min, × attempt, × the job's number of cases),
+#   so SLURM never kills a simulation before it can record its own 'timeout' status;
 # * profiles are not merged key by key inside a key: this (workflow) profile overrides
 #   whole keys of a --profile given with it. Leaving `set-resources` out lets your own
 #   profile (or --set-resources on the command line) add account and partition:
@@ -61,9 +61,8 @@ default-resources:
 #       simulate: {slurm_account: myproj, slurm_partition: compute}
 #   All SLURM jobs are simulate jobs: the other rules are localrules.
 
-# Put many small simulate jobs into one sbatch job: `sims=4` => up to 4 simulations per
-# SLURM job, run `cores` at a time inside the allocation.
-groups:
-  - simulate=sims
+# The simulate rules carry `group: "sims"` (workflow/rules/simulate.smk): each simulate job is
+# already an ensemble of ~18 cases (config sim_jobs); `sims=2` => up to 2 such jobs per SLURM
+# job, run `cores` at a time inside the allocation.
 group-components:
-  - sims=4
+  - sims=2
