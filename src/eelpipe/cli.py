@@ -34,7 +34,8 @@ EPILOG = "Run 'eelpipe COMMAND --help' for the options of one command."
 
 
 def _command_names() -> list[str]:
-    return sorted(m.name for m in pkgutil.iter_modules(commands.__path__))
+    """Command names: the modules of eelpipe.commands, '_' spelt '-' (simulate-cases)."""
+    return sorted(m.name.replace("_", "-") for m in pkgutil.iter_modules(commands.__path__))
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
@@ -46,7 +47,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     for name in _command_names():
         if only is not None and name != only:
             continue
-        module = importlib.import_module(f"{commands.__name__}.{name}")
+        module = importlib.import_module(f"{commands.__name__}.{name.replace('-', '_')}")
         if hasattr(module, "add_parser"):
             module.add_parser(sub)
     for subparser in sub.choices.values():   # plain-text descriptions, paragraphs kept
@@ -58,8 +59,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     from_sys_argv = argv is None
     argv = sys.argv[1:] if argv is None else list(argv)
-    module = argv[0].replace("-", "_") if argv else ""
-    only = module if module in _command_names() else None
+    only = argv[0] if argv and argv[0] in _command_names() else None
     parser = build_parser(only)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
