@@ -6,7 +6,10 @@
     :func:`eelpipe.integrate.simulate_cases` (one ensemble per structure);
 (c) ``from-rest`` (``--from-rest``): one process per case with ``speed_restarts = 0`` and the
     MODEL_VERSION 5 floors (``t_min_s = 12``, ``min_cycles = 20``): the runs that relax from
-    rest, to show that the speed restart gives the same numbers.
+    rest, to show that the speed restart gives the same numbers. With ``--from-rest-python
+    PY`` these runs use another interpreter, e.g. a MODEL_VERSION 5 checkout's venv
+    (``git worktree add /tmp/mv5 9200941``, ``python -m venv``, ``pip install -e .``): then (c)
+    is the previous code itself with its own defaults, side by side in the same invocation.
 
 Prints wall time, core-seconds, cases per minute, the full config extrapolated to 2 cores, and
 per-case agreement (max |dU|/U, |d eta|, |d zeta|, status changes) of (b) against (a) and of (a)
@@ -57,11 +60,12 @@ def simulate_args(cid: str) -> list[str]:
     return args + ([] if p["fluid"] else ["--no-fluid"])
 
 
-def per_process(cases: list[str], out: Path, extra: list[str]) -> tuple[float, float]:
+def per_process(cases: list[str], out: Path, extra: list[str],
+                python: str = sys.executable) -> tuple[float, float]:
     """Two workers, one ``eelpipe simulate`` process per case; (wall s, core s)."""
     def one(cid: str) -> float:
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "eelpipe.cli", "simulate", *simulate_args(cid),
+        subprocess.run([python, "-m", "eelpipe.cli", "simulate", *simulate_args(cid),
                         *extra, "--quiet", "--out", str(out / f"{cid}.nc")], check=True,
                        capture_output=True)
         return time.perf_counter() - t0
@@ -148,6 +152,9 @@ def main() -> None:
     ap.add_argument("-n", type=int, default=48, help="cases in the sample (default 48)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--from-rest", action="store_true", help="also run (c), the slow baseline")
+    ap.add_argument("--from-rest-python", metavar="PY",
+                    help="run (c) with this interpreter and its own defaults (e.g. a "
+                    "MODEL_VERSION 5 checkout's venv)")
     ap.add_argument("--no-per-process", action="store_true",
                     help="skip (a) (then (b) is compared with (c))")
     args = ap.parse_args()
@@ -164,7 +171,10 @@ def main() -> None:
         if not args.no_per_process:
             timing["per-process"] = per_process(sample, dirs["per-process"], [])
         timing["ensemble"] = ensemble(sample, dirs["ensemble"])
-        if args.from_rest:
+        if args.from_rest_python:
+            timing["from-rest"] = per_process(sample, dirs["from-rest"], [],
+                                              python=args.from_rest_python)
+        elif args.from_rest:
             timing["from-rest"] = per_process(sample, dirs["from-rest"], FROM_REST)
         rows = {k: metrics(dirs[k], sample) for k in timing}
     print(f"{'path':<12} {'wall s':>8} {'core s':>8} {'cases/min':>10} {'full config, 2 cores':>22}"
@@ -173,15 +183,15 @@ def main() -> None:
         t_end = np.mean([r["t_end"] for r in rows[k].values()])
         print(f"{k:<12} {wall:8.1f} {core:8.1f} {60 * len(sample) / wall:10.1f} "
               f"{wall * n_full / len(sample) / 60:19.1f} min {t_end:13.2f}")
-    ref = "per-process" if "per-process" in timing else "ensemble"
-    for k, (wall, _) in timing.items():
-        if k != ref:
-            print(f"  wall ratio {k} / {ref}: {wall / timing[ref][0]:.2f}")
+    for k, (wall, core) in timing.items():
+        if k != "ensemble":
+            print(f"  ensemble is {wall / timing['ensemble'][0]:.2f}x faster than {k} in wall "
+                  f"time ({core / timing['ensemble'][1]:.2f}x in core-seconds)")
     print("agreement:")
     if "per-process" in rows:
         agreement(rows["ensemble"], rows["per-process"], "ensemble vs per-process")
     if "from-rest" in rows:
-        agreement(rows["ensemble"], rows["from-rest"], "speed restart vs from rest")
+        agreement(rows["ensemble"], rows["from-rest"], "ensemble (speed restart) vs from rest")
 
 
 if __name__ == "__main__":

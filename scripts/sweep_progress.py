@@ -1,12 +1,14 @@
 """Where a sweep stands and what the rest will cost: prints tables, changes nothing.
 
-Reads the finished case files (``results/cases/*.nc``: status, simulated time) and Snakemake's
-per-job benchmark files (``results/benchmarks/simulate/*.tsv``: job wall time), then prints:
+Reads the finished case files (``results/cases/*.nc``: status, simulated time, and the case's
+``wall_time_s``: its share of its ensemble job's wall time) and, for cases simulated one per job
+(rule ``simulate``), Snakemake's per-job benchmark files
+(``results/benchmarks/simulate/<case>.tsv``: job wall time), then prints:
 
 * cases done, by status;
 * job wall time (s) by status and by activation frequency (count, median, mean, max);
 * with ``--expected N`` (the number of unique cases: ``snakemake -n`` prints it as the count of
-  ``simulate`` jobs on a fresh tree) an extrapolation of the remaining time on ``--cores``
+  simulated cases on a fresh tree) an extrapolation of the remaining time on ``--cores``
   cores. Each missing case is assumed to cost the mean job time of the finished cases at its
   frequency (or the overall mean when none is finished yet). ``--case-list FILE`` (one case id
   or case-file path per line) names the missing cases, so that their frequencies are used.
@@ -49,12 +51,12 @@ def main() -> None:
     for nc in sorted((root / "cases").glob("*.nc")):
         case = nc.stem
         bench = root / "benchmarks" / "simulate" / f"{case}.tsv"
-        if not bench.exists():
-            continue
-        wall = float(bench.read_text().splitlines()[1].split("\t")[0])
         with netCDF4.Dataset(nc) as ds:
             status = str(ds.getncattr("status"))
             t_end = float(ds.getncattr("t_end_s"))
+            wall = float(ds.getncattr("wall_time_s"))
+        if bench.exists():
+            wall = float(bench.read_text().splitlines()[1].split("\t")[0])
         rows.append({"case": case, "f": parse_case_id(case)["freq_Hz"], "status": status,
                      "wall": wall, "t_end": t_end})
     if not rows:

@@ -8,8 +8,11 @@ go in separate ensembles. A case's numbers do not depend on which cases share it
 (tests/test_ensemble.py checks this bit for bit). ``simulate_case(p)`` is the one-case call.
 
 Each case is sampled every ``dt_out_s`` through the solver's dense output; its cycle-mean
-centre-of-mass speed is taken at the end of every activation cycle, and the run stops when it has
-converged (``steady_tol``) after ``t_min_s`` and ``min_cycles``, or at ``t_max_s``.
+centre-of-mass speed is taken at the end of every activation cycle. After 3m cycles
+(m = ceil(``steady_span_s`` f)) the forward speed is extrapolated and the body's velocity set to
+it (``speed_restarts``, docs/model.md §4.3), and the run stops when the cycle speed changes by
+less than ``steady_tol`` over m cycles (after ``t_min_s``, ``min_cycles`` and ``avg_cycles``
+cycles since the last restart), or at ``t_max_s``.
 
 The muscle stimulus is discontinuous, but only the calcium kinetics see it; they are integrated
 exactly beforehand (:class:`eelpipe.muscle.CalciumTable`), so the mechanical right-hand side is
