@@ -499,19 +499,8 @@ class ChainEnsemble:
                                              (t.shape[1], 2 * self.n_act))
                              for j, i in enumerate(ids)])
         # the same arithmetic as CalciumTable._coefficients, per case
-        npc = self._npc
-        x = (c["cal_f"] * t[..., None] + c["cal_offset"]) * npc
-        n_tab = c["cal_n_tab"]
-        past = x >= n_tab
-        if past.any():                                               # periodic orbit afterwards
-            x = np.where(past, n_tab - npc + np.mod(x - n_tab, npc), x)
-        i = np.floor(x)
-        tt = x - i
-        idx_tab = i.astype(np.int64)
-        rest = x < 0.0
-        if rest.any():                          # still at rest: the class's all-zero interval
-            idx_tab = np.where(rest, c["cal_n_tab"].astype(np.int64), idx_tab)
-        idx_tab += c["cal_row0"]
+        x = (c["cal_f"] * t[..., None] + c["cal_offset"]) * self._npc
+        idx_tab, tt = mus.table_position(x, c["cal_n_tab"], self._npc, c["cal_row0"])
         c0, c1, c2, c3 = self._coef[:, idx_tab]
         return ((c3 * tt + c2) * tt + c1) * tt + c0
 

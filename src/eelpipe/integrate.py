@@ -94,10 +94,6 @@ def _com(chain: Chain, y: Array) -> Array:
     return np.stack([x, yy], axis=-1)
 
 
-class _Buckled(Exception):
-    pass
-
-
 class _CaseRun:
     """One case's bookkeeping in an ensemble run: samples, cycles, stop criteria, status."""
 

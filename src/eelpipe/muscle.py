@@ -75,6 +75,27 @@ def _integrate_pieces(y0: Array, pieces: list[tuple[float, float, float, Array]]
     return out_ca, out_caf
 
 
+def table_position(x: Array, n_tab: Array | int, n_per_cycle: int, row0: Array,
+                   ) -> tuple[Array, Array]:
+    """Flat interval index and local coordinate (0..1) in a :class:`CalciumTable`'s
+    coefficients for local phase coordinates ``x`` (phase x ``n_per_cycle``; any shape).
+
+    Beyond the ``n_tab`` tabulated intervals the phase wraps into the last (periodic) cycle;
+    before the start (x < 0) a muscle is at rest and reads its class's all-zero interval
+    ``n_tab``. ``row0`` is the flat offset of each muscle's class (broadcastable); ``n_tab``
+    may be an array too (several tables stacked, :class:`eelpipe.chain.ChainEnsemble`)."""
+    past = x >= n_tab
+    if past.any():                                               # periodic orbit afterwards
+        x = np.where(past, n_tab - n_per_cycle + np.mod(x - n_tab, n_per_cycle), x)
+    i = np.floor(x)
+    tt = x - i
+    idx = i.astype(np.int64)
+    rest = x < 0.0
+    if rest.any():
+        idx = np.where(rest, np.asarray(n_tab).astype(np.int64), idx)
+    return idx + row0, tt
+
+
 class CalciumTable:
     """CaF(t) for a set of muscles that all start at rest at t = 0, as a C^1 function.
 
@@ -158,24 +179,13 @@ class CalciumTable:
         coef[:, :, :n_tab] = np.stack([c0, c1, c2, c3])
         self._coef = coef.reshape(4, -1)
         self._row0 = self.cls * (n_tab + 1)                            # flat offset per muscle
-        self._rest = n_tab                                             # the zero interval
         self._dval_scale = f * n_per_cycle                             # d(local)/dt
 
     # -------------------------------------------------------------------------------------------
     def _coefficients(self, t_s: float | Array) -> tuple[Array, Array]:
         """Hermite coefficients (4, ..., n_muscles) and local coordinate of each muscle."""
         x = (self.f * np.asarray(t_s)[..., None] + self.offset) * self.n_per_cycle
-        n_tab, npc = self.n_tab, self.n_per_cycle
-        past = x >= n_tab
-        if past.any():                                               # periodic orbit afterwards
-            x = np.where(past, n_tab - npc + np.mod(x - n_tab, npc), x)
-        i = np.floor(x)
-        tt = x - i
-        idx = i.astype(np.int64)
-        rest = x < 0.0
-        if rest.any():
-            idx[rest] = self._rest
-        idx += self._row0
+        idx, tt = table_position(x, self.n_tab, self.n_per_cycle, self._row0)
         return self._coef[:, idx], tt
 
     def caf(self, t_s: float | Array) -> tuple[Array, Array]:

@@ -28,6 +28,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import lapack
 
+from .chain import scatter_D  # the solver knows the chain's block structure
+
 Array = NDArray[np.float64]
 
 S6 = 6.0 ** 0.5
@@ -139,10 +141,7 @@ class StageNewton:
     # ---- c I - J (error estimate) ----------------------------------------------------------------
     def error_system(self, J: dict[str, Array], c: Array) -> dict[str, Any]:
         """Factor c I - J for k cases (J parts (k, ...), c (k,))."""
-        from .chain import scatter_D
-
         nq = self.nq
-        k = c.shape[0]
         cc = c[:, None, None]
         W_vv = -J["J_vv"].copy()
         W_vv[:, np.arange(nq), np.arange(nq)] += c[:, None]
@@ -156,7 +155,6 @@ class StageNewton:
             S[:, :, 2:] += scatter_D(X)
             out.update({"W_vl": W_vl, "w_ll": w_ll, "g": J["dvc_dpsi"]})
         out["lu"] = lu_factor_each(S)
-        del k
         return out
 
     def error_solve(self, s: dict[str, Any], r: Array) -> Array:
@@ -181,8 +179,6 @@ class StageNewton:
     # ---- the stage system ------------------------------------------------------------------------
     def stage_system(self, J: dict[str, Array], h: Array, t: Array, Y: Array, idx: Array,
                      ) -> dict[str, Any]:
-        from .chain import scatter_D
-
         nq, N = self.nq, self.N
         k = h.shape[0]
         Ah = A_INV[None] / h[:, None, None]                           # (h A)^-1, (k, 3, 3)

@@ -44,15 +44,23 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(func=run, fast_exit=True)
 
 
-def params_from_args(args: argparse.Namespace) -> Any:
-    from ..params import ModelParams, ParameterError, coerce
+def set_changes(items: list[str]) -> dict[str, Any]:
+    """``--set NAME=VALUE`` items as typed parameter changes (ParameterError when malformed)."""
+    from ..params import ParameterError, coerce
 
     changes: dict[str, Any] = {}
-    for item in args.set:
+    for item in items:
         if "=" not in item:
             raise ParameterError(f"--set expects NAME=VALUE, got {item!r}")
         name, value = item.split("=", 1)
         changes[name.strip()] = coerce(name.strip(), value.strip())
+    return changes
+
+
+def params_from_args(args: argparse.Namespace) -> Any:
+    from ..params import ModelParams
+
+    changes = set_changes(args.set)
     for attr, name in (("E_Pa", "E_Pa"), ("D", "D"), ("freq_Hz", "freq_Hz"),
                        ("mu_Pa_s", "mu_b_Pa_s"), ("n_links", "n_links"), ("solver", "solver")):
         value = getattr(args, attr)

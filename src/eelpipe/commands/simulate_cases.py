@@ -35,15 +35,11 @@ def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from threadpoolctl import threadpool_limits
 
-    from ..params import ModelParams, ParameterError, case_id, coerce, parse_case_id
+    from ..params import ModelParams, ParameterError, case_id, parse_case_id
+    from .simulate import set_changes
 
     try:
-        changes: dict[str, Any] = {}
-        for item in args.set:
-            if "=" not in item:
-                raise ParameterError(f"--set expects NAME=VALUE, got {item!r}")
-            name, value = item.split("=", 1)
-            changes[name.strip()] = coerce(name.strip(), value.strip())
+        changes = set_changes(args.set)
         for axis in ("E_Pa", "D", "freq_Hz", "mu_b_Pa_s", "n_links", "fluid"):
             if axis in changes:
                 raise ParameterError(f"--set {axis}: a case axis comes from the case id")
