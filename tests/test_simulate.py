@@ -170,3 +170,54 @@ def test_a_run_that_settles_does_not_depend_on_t_max():
     assert a.stats["t_end_s"] < 3.0
     np.testing.assert_array_equal(a.t, b.t)
     np.testing.assert_array_equal(a.y, b.y)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("freq_Hz", [1.0, 5.0])
+def test_speed_restart_reaches_the_steady_state_of_a_run_from_rest(freq_Hz):
+    """The Aitken speed restart (docs/model.md §4.3) changes the way to the periodic orbit, not
+    the orbit: U, eta, zeta within eelpipe check's tolerances of a 40 s run from rest with no
+    stop, in fewer simulated seconds; the criterion compares cycles steady_span_s = 1 s apart."""
+    p = ModelParams(freq_Hz=freq_Hz)
+    fast = simulate_case(p)
+    assert fast.status == "ok", fast.message
+    assert fast.stats["speed_restart_dU_m_s"] != 0.0                 # a restart happened
+    assert f"over {int(np.ceil(freq_Hz))} cycle(s)" in fast.message
+    slow = simulate_case(p.replace(speed_restarts=0), t_end_s=40.0)
+    a, b = io.scalar_metrics(io.build_case(fast)), io.scalar_metrics(io.build_case(slow))
+    assert fast.stats["t_end_s"] < 0.5 * slow.stats["t_end_s"]
+    assert a["speed_BL_per_s"] == pytest.approx(b["speed_BL_per_s"], rel=5e-3)
+    assert a["efficiency"] == pytest.approx(b["efficiency"], abs=5e-3)
+    assert a["traveling_index"] == pytest.approx(b["traveling_index"], abs=1e-2)
+
+
+def test_simulate_cases_writes_what_simulate_writes(tmp_path):
+    """`eelpipe simulate-cases` (one ensemble) and `eelpipe simulate` (one case per process)
+    write the same variables for every case."""
+    ids = ["E100000_D0.01_f2_mu3000_N40_water", "E1e+06_D0.05_f3_mu3000_N40_water"]
+    sets = ["--set", "t_max_s=0.6", "--set", "avg_cycles=1"]
+    run = [sys.executable, "-m", "eelpipe.cli"]
+    subprocess.run([*run, "simulate-cases", *ids, *sets, "--quiet", "--out-dir",
+                    str(tmp_path / "many")], check=True)
+    for cid, args in zip(ids, (["--E-Pa", "100000", "--D", "0.01", "--freq-Hz", "2"],
+                               ["--E-Pa", "1e+06", "--D", "0.05", "--freq-Hz", "3"]),
+                         strict=True):
+        one = tmp_path / f"{cid}.nc"
+        subprocess.run([*run, "simulate", *args, *sets, "--quiet", "--out", str(one)],
+                       check=True)
+        a, b = io.read_case(tmp_path / "many" / f"{cid}.nc"), io.read_case(one)
+        assert set(a.variables) == set(b.variables)
+        for name in a.variables:
+            np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+        assert a.attrs["status"] == b.attrs["status"]
+
+
+def test_simulate_cases_refuses_a_case_axis_in_set_and_a_non_canonical_id(tmp_path):
+    run = [sys.executable, "-m", "eelpipe.cli", "simulate-cases"]
+    res = subprocess.run([*run, "E100000_D0.01_f2_mu3000_N40_water", "--set", "E_Pa=5",
+                          "--out-dir", str(tmp_path)], capture_output=True, text=True,
+                         check=False)
+    assert res.returncode == 2 and "E_Pa" in res.stderr
+    res = subprocess.run([*run, "E1e5_D0.01_f2_mu3000_N40_water", "--out-dir", str(tmp_path)],
+                         capture_output=True, text=True, check=False)
+    assert res.returncode == 2 and "E100000_D0.01_f2_mu3000_N40_water" in res.stderr
