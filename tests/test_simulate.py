@@ -9,7 +9,7 @@ import pytest
 import xarray as xr
 
 from eelpipe import io
-from eelpipe.integrate import simulate_case
+from eelpipe.integrate import remaining_speed_change, simulate_case
 from eelpipe.params import ModelParams
 
 F_HZ = 1.0
@@ -173,22 +173,41 @@ def test_a_run_that_settles_does_not_depend_on_t_max():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("freq_Hz", [1.0, 5.0])
-def test_speed_restart_reaches_the_steady_state_of_a_run_from_rest(freq_Hz):
-    """The Aitken speed restart (docs/model.md §4.3) changes the way to the periodic orbit, not
-    the orbit: U, eta, zeta within eelpipe check's tolerances of a 40 s run from rest with no
-    stop, in fewer simulated seconds; the criterion compares cycles steady_span_s = 1 s apart."""
-    p = ModelParams(freq_Hz=freq_Hz)
+@pytest.mark.parametrize("case", [{"freq_Hz": 1.0}, {"freq_Hz": 5.0},
+                                  {"E_Pa": 1.0e6, "D": 0.05, "freq_Hz": 3.5}],
+                         ids=["baseline", "f5", "stiff_slow_relaxing"])
+def test_speed_restart_reaches_the_steady_state_of_a_run_from_rest(case):
+    """The Aitken speed restart and the extrapolated steady criterion (docs/model.md §4.3)
+    change the way to the periodic orbit, not the orbit: U, eta, zeta within eelpipe check's
+    tolerances of an 80 s run from rest with no stop, in far fewer simulated seconds. At 5 Hz
+    and in the stiff case the speed relaxes slowly (time constants of ~8 s: a 40 s run from
+    rest is still 0.6 % low at 5 Hz); MODEL_VERSION 6's criterion (|U(k) - U(k-m)| <=
+    steady_tol U) stopped the stiff case 1.1 % low, beyond the speed tolerance."""
+    p = ModelParams(**case)
     fast = simulate_case(p)
     assert fast.status == "ok", fast.message
     assert fast.stats["speed_restart_dU_m_s"] != 0.0                 # a restart happened
-    assert f"over {int(np.ceil(freq_Hz))} cycle(s)" in fast.message
-    slow = simulate_case(p.replace(speed_restarts=0), t_end_s=40.0)
+    assert f"over {p.span_cycles} cycle(s)" in fast.message
+    slow = simulate_case(p.replace(speed_restarts=0), t_end_s=80.0)
     a, b = io.scalar_metrics(io.build_case(fast)), io.scalar_metrics(io.build_case(slow))
-    assert fast.stats["t_end_s"] < 0.5 * slow.stats["t_end_s"]
+    assert fast.stats["t_end_s"] < 0.15 * slow.stats["t_end_s"]
     assert a["speed_BL_per_s"] == pytest.approx(b["speed_BL_per_s"], rel=5e-3)
     assert a["efficiency"] == pytest.approx(b["efficiency"], abs=5e-3)
     assert a["traveling_index"] == pytest.approx(b["traveling_index"], abs=1e-2)
+
+
+def test_remaining_speed_change_sees_a_slow_approach():
+    """The steady criterion's prediction (docs/model.md §4.3): a geometric approach with span
+    ratio r leaves d2 r/(1-r) to go; noise about a converged value (not monotone) counts as
+    its last change; a ratio >= 0.95 (a steady drift) counts as 19 spans of it."""
+    U_inf, a, r = 0.3, 0.01, 0.85
+    U = [U_inf - a * r**j for j in range(3)]
+    remaining = (U_inf - U[2]) / U[2]
+    assert remaining_speed_change(*U) == pytest.approx(remaining, rel=1e-12)
+    assert abs(U[2] - U[1]) / U[2] < 0.3 * remaining          # the last change alone is small
+    assert remaining_speed_change(1.0, 1.001, 1.0005) == pytest.approx(0.0005 / 1.0005)
+    assert remaining_speed_change(1.0, 1.001, 1.002) == pytest.approx(19 * 0.001 / 1.002)
+    assert remaining_speed_change(1.0, 1.0, 1.0) == 0.0
 
 
 def test_simulate_cases_writes_what_simulate_writes(tmp_path):

@@ -11,8 +11,9 @@ Each case is sampled every ``dt_out_s`` through the solver's dense output; its c
 centre-of-mass speed is taken at the end of every activation cycle. After 3m cycles
 (m = ceil(``steady_span_s`` f)) the forward speed is extrapolated and the body's velocity set to
 it (``speed_restarts``, docs/model.md §4.3), and the run stops when the cycle speed changes by
-less than ``steady_tol`` over m cycles (after ``t_min_s``, ``min_cycles`` and ``avg_cycles``
-cycles since the last restart), or at ``t_max_s``.
+less than ``steady_tol`` over m cycles (after ``t_min_s``, ``min_cycles`` and a whole
+analysis window of max(``avg_cycles``, m) cycles since the last applied restart), or at
+``t_max_s``.
 
 The muscle stimulus is discontinuous, but only the calcium kinetics see it; they are integrated
 exactly beforehand (:class:`eelpipe.muscle.CalciumTable`), so the mechanical right-hand side is
@@ -62,22 +63,23 @@ class SimResult:
 
 #: component-wise absolute tolerances (§4.2), before ``atol_scale``
 ATOL_POSITION_M_RAD = 1e-9          # x, y (m) and link angles phi (rad)
-ATOL_VELOCITY_M_S = 5e-5            # velocity of the first link's centre (m/s)
-ATOL_ANGULAR_VELOCITY_RAD_S = 5e-4  # link angular velocities (rad/s)
+ATOL_VELOCITY_M_S = 1.5e-4          # velocity of the first link's centre (m/s)
+ATOL_ANGULAR_VELOCITY_RAD_S = 1.5e-3  # link angular velocities (rad/s)
 ATOL_CE_LENGTH_MM = 1e-6            # Hill CE lengths l_c (mm)
 ATOL_ENERGY_J = 1e-9                # energy quadratures (J)
 
 
 def absolute_tolerances(chain: Chain, scale: float = 1.0) -> Array:
     """Component-wise atol (§4.2), shape (n_state,), all times ``scale``: 1e-9 m / rad for
-    positions and angles, 5e-5 m/s for the first link centre's velocity, 5e-4 rad/s for the
+    positions and angles, 1.5e-4 m/s for the first link centre's velocity, 1.5e-3 rad/s for the
     link angular velocities, 1e-6 mm for l_c, 1e-9 J for the energy quadratures.
 
     The velocity floors are small against the velocities' amplitudes but not against their zero
     crossings: with a 1e-7 floor (MODEL_VERSION <= 3) the passive head links' angular
-    velocities, which cross zero twice a cycle, set the step size. The present floors take
-    about a third fewer steps and move the steady speed by at most 1.5e-3 relative (7e-5 BL/s)
-    against a tight reference at 0.5-5 Hz (docs/model-choices.md §4, item 6).
+    velocities, which cross zero twice a cycle, set the step size. Floors of 5e-5 m/s and
+    5e-4 rad/s (MODEL_VERSION 4-6) took a third fewer steps; three times those (MODEL_VERSION 7)
+    take another fifth fewer, with the steady speed within 1.2e-3 relative of 60 s runs from rest
+    on eight cases at 0.5-5 Hz (docs/model-choices.md §4 item 6, §7).
     """
     atol = np.empty(chain.n_state)
     nq = chain.nq
@@ -92,6 +94,18 @@ def absolute_tolerances(chain: Chain, scale: float = 1.0) -> Array:
 def _com(chain: Chain, y: Array) -> Array:
     x, yy = chain.com(y[..., :chain.nq])
     return np.stack([x, yy], axis=-1)
+
+
+def remaining_speed_change(U0: float, U1: float, U2: float) -> float:
+    """Predicted remaining change of the cycle speed, relative to U2, from three speeds one
+    span apart (docs/model.md §4.3): |d2| max(1, r/(1-r)) / U2 with d1 = U1 - U0, d2 = U2 - U1,
+    r = min(d2/d1, 0.95) for a monotone approach (d1 d2 > 0), |d2| / U2 otherwise."""
+    d1, d2 = U1 - U0, U2 - U1
+    change = abs(d2) / max(abs(U2), 1e-12)
+    if d1 * d2 > 0.0:
+        r = min(d2 / d1, 0.95)
+        change *= max(1.0, r / (1.0 - r))
+    return change
 
 
 class _CaseRun:
@@ -112,8 +126,8 @@ class _CaseRun:
         self.message = f"t_max_s = {self.t_bound} reached before the steady criterion"
         self.done = False
         self.wall_s = 0.0
-        self.m_span = max(1, int(np.ceil(p.steady_span_s * p.freq_Hz - 1e-9)))
-        self.k_ref = 0                          # cycle of the last (possible) speed restart
+        self.m_span = p.span_cycles
+        self.k_ref = 0                          # cycle of the last applied speed restart
         self.n_restarts = 0
         self.restarts: list[tuple[float, float]] = []
         self.pending_restart: tuple[float, Array] | None = None
@@ -182,35 +196,45 @@ class _CaseRun:
 
     # ---- steady state and speed restarts (docs/model.md §4.3) ------------------------------------
     def _steady(self, k: int, tk: float) -> bool:
-        """The steady criterion at the end of cycle k: the cycle speed changed by less than
-        steady_tol (relative) over the last m = ceil(steady_span_s f) cycles, all of them after
-        the last speed restart, and avg_cycles whole cycles since it (the analysis window)."""
+        """The steady criterion at the end of cycle k (docs/model.md §4.3): the remaining change
+        of the cycle speed predicted from the last three span points U(k-2m), U(k-m), U(k)
+        (m = ceil(steady_span_s f) cycles) is below steady_tol (relative).
+
+        With d1 = U(k-m) - U(k-2m), d2 = U(k) - U(k-m): a monotone approach (d1 d2 > 0) has
+        the span ratio r = d2/d1 (capped at 0.95) and the geometric remainder
+        |d2| r/(1-r); the prediction is |d2| max(1, r/(1-r)), and |d2| alone when the approach
+        is not monotone (noise about a converged value). The three points lie after the last
+        applied speed restart and a whole analysis window (max(avg_cycles, m) cycles) fits
+        since it; t >= t_min_s and k >= min_cycles."""
         p, m = self.p, self.m_span
-        k_ref = self.k_ref
-        if k < max(p.min_cycles, 2, k_ref + p.avg_cycles, k_ref + 1 + m) or tk < p.t_min_s - 1e-12:
+        if k < max(p.min_cycles, 2, self.k_ref + p.analysis_cycles, self.k_ref + 1 + 2 * m) \
+                or tk < p.t_min_s - 1e-12:
             return False
-        U, U_prev = self.cycle_speeds[k - 1], self.cycle_speeds[k - 1 - m]
-        change = abs(U - U_prev) / max(U, 1e-12)
+        U0, U1, U2 = (self.cycle_speeds[j - 1] for j in (k - 2 * m, k - m, k))
+        change = remaining_speed_change(U0, U1, U2)
         if change <= p.steady_tol:
-            self.finish("ok", f"steady after {k} cycles: cycle speed changed by {change:.2e} over "
-                        f"{m} cycle(s) (tol {p.steady_tol})")
+            self.finish("ok", f"steady after {k} cycles: predicted remaining change of the cycle "
+                        f"speed {change:.2e} (last change {abs(U2 - U1) / max(U2, 1e-12):.2e} "
+                        f"over {m} cycle(s); tol {p.steady_tol})")
             return True
         return False
 
     def _restart(self, k: int, tk: float, yk: Array, d: Array,
                  ) -> tuple[float, Array] | None:
-        """At cycle k_ref + 3m, extrapolate the cycle speed (Aitken delta^2 on U(k-2m), U(k-m),
-        U(k)) and return (t_k, state with the velocity shifted along the last cycle's COM
-        displacement by the predicted remaining change), or None."""
+        """Speed restart (docs/model.md §4.3) at the end of a cycle k that is not steady, from
+        cycle 3m on and 2m + 1 cycles after the last applied restart (three clean span points):
+        extrapolate the cycle speed (Aitken delta^2 on U(k-2m), U(k-m), U(k)) and return (t_k,
+        state with the velocity shifted along the last cycle's COM displacement by the
+        predicted remaining change), or None when the approach is not a monotone contraction,
+        the change is negligible or implausible, ``speed_restarts`` are used up or no analysis
+        window fits before ``t_max_s``."""
         p, m = self.p, self.m_span
-        if self.n_restarts >= p.speed_restarts or k != self.k_ref + 3 * m:
+        if self.n_restarts >= p.speed_restarts or k < max(3 * m, self.k_ref + 1 + 2 * m):
             return None
-        if tk + p.avg_cycles * self.T > self.t_bound + 1e-9:
+        if tk + p.analysis_cycles * self.T > self.t_bound + 1e-9:
             return None                        # no room left for an analysis window after it
         U0, U1, U2 = (self.cycle_speeds[j - 1] for j in (k - 2 * m, k - m, k))
         d1, d2 = U1 - U0, U2 - U1
-        self.k_ref = k                         # the next opportunity is 3m cycles later
-        self.n_restarts += 1
         # only a monotone, contracting approach is extrapolated
         if not (d1 * d2 > 0.0 and abs(d2) < 0.95 * abs(d1)) or U2 <= 0.0:
             return None
@@ -221,6 +245,8 @@ class _CaseRun:
         y = yk.copy()
         nq = self.chain.nq
         y[nq:nq + 2] += dU * e                 # a uniform velocity shift of every link
+        self.k_ref = k                         # the analysis window starts after this restart
+        self.n_restarts += 1
         self.restarts.append((tk, dU))
         return tk, y
 

@@ -142,9 +142,9 @@ def build_case(res: Any) -> CaseData:
     L, T = p.length_m, p.period_s
     nq = ch.nq
     ok = res.status in OK_STATUSES and res.t_cycle.size >= 2
-    # ---- analysis window: last avg_cycles whole cycles --------------------------------------
+    # ---- analysis window: the last max(avg_cycles, m) whole cycles ---------------------------
     n_cyc = res.t_cycle.size - 1
-    k_avg = min(p.avg_cycles, n_cyc) if ok else 0
+    k_avg = min(p.analysis_cycles, n_cyc) if ok else 0
     if k_avg >= 1:
         t0w = res.t_cycle[-1 - k_avg]
         t1w = res.t_cycle[-1]

@@ -162,20 +162,25 @@ class ModelParams:
     min_cycles: int = _p(1, "1", "minimum number of cycles before steady state (20 until "
                          "MODEL_VERSION 5; with speed_restarts = 0 use t_min_s = 12 and "
                          "min_cycles = 20 as then)", minimum=1)
-    steady_tol: float = _p(2.0e-3, "1", "steady when the cycle-mean speed changes by less than "
-                           "this (relative) over steady_span_s", minimum=0.0, exclusive_min=True)
-    steady_span_s: float = _p(1.0, "s", "time span of the steady criterion and of the speed "
-                              "restart's samples: m = ceil(steady_span_s f) cycles (one cycle "
-                              "at f <= 1 Hz, so the criterion there is the per-cycle one of "
-                              "MODEL_VERSION <= 5; at 5 Hz five cycles, so a drift of steady_tol "
-                              "per cycle is no longer called steady)", minimum=0.0,
+    steady_tol: float = _p(2.0e-3, "1", "steady when the remaining change of the cycle-mean "
+                           "speed, predicted from its last three points steady_span_s apart, is "
+                           "below this (relative; docs/model.md §4.3)", minimum=0.0,
+                           exclusive_min=True)
+    steady_span_s: float = _p(1.0, "s", "time span between the points of the steady criterion "
+                              "and of the speed restart: m = ceil(steady_span_s f) cycles (one "
+                              "cycle at f <= 1 Hz, five at 5 Hz)", minimum=0.0,
                               exclusive_min=True)
     speed_restarts: int = _p(2, "1", "Aitken restarts of the forward speed (docs/model.md §4.3): "
-                             "after 3 m cycles the cycle speeds U(k-2m), U(k-m), U(k) are "
-                             "extrapolated (Aitken delta^2) and the body's velocity is shifted "
-                             "along the swimming direction by the predicted remaining change; "
-                             "0 = relax from rest as until MODEL_VERSION 5", minimum=0)
-    avg_cycles: int = _p(5, "1", "cycles averaged for the metrics", minimum=1)
+                             "at a cycle that is not steady, from cycle 3 m on and 2 m + 1 "
+                             "cycles after the last restart, the cycle speeds U(k-2m), U(k-m), "
+                             "U(k) are extrapolated (Aitken delta^2) and the body's velocity is "
+                             "shifted along the swimming direction by the predicted remaining "
+                             "change; 0 = relax from rest as until MODEL_VERSION 5",
+                             minimum=0)
+    avg_cycles: int = _p(1, "1", "minimum number of whole cycles averaged for the metrics: the "
+                         "analysis window is max(avg_cycles, m) cycles, m = ceil(steady_span_s "
+                         "f), so it spans at least steady_span_s (5 cycles until MODEL_VERSION 6)",
+                         minimum=1)
     buckling_rule: str = _p("fold", "", "when a run stops as 'buckled': 'fold' = some joint angle "
                             "|psi_j| exceeds psi_fold_rad (the chain has folded; K_eff <= 0 alone "
                             "is recorded, not fatal), 'keff' = the first time min K_eff <= 0 "
@@ -239,6 +244,17 @@ class ModelParams:
     @property
     def period_s(self) -> float:
         return 1.0 / self.freq_Hz
+
+    @property
+    def span_cycles(self) -> int:
+        """m = ceil(steady_span_s f): the cycles of the steady criterion's span and of the speed
+        restart's sample spacing (docs/model.md §4.3)."""
+        return max(1, math.ceil(self.steady_span_s * self.freq_Hz - 1e-9))
+
+    @property
+    def analysis_cycles(self) -> int:
+        """Whole cycles of the analysis window the metrics average: max(avg_cycles, m)."""
+        return max(self.avg_cycles, self.span_cycles)
 
     @property
     def sigma_ref_effective_Pa(self) -> float:

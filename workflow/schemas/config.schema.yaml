@@ -396,19 +396,19 @@ properties:
         type: integer
         minimum: 1
       steady_tol:
-        description: "steady when the cycle-mean speed changes by less than this (relative) over steady_span_s; default 0.002"
+        description: "steady when the remaining change of the cycle-mean speed, predicted from its last three points steady_span_s apart, is below this (relative; docs/model.md §4.3); default 0.002"
         type: number
         exclusiveMinimum: 0.0
       steady_span_s:
-        description: "time span of the steady criterion and of the speed restart's samples: m = ceil(steady_span_s f) cycles (one cycle at f <= 1 Hz, so the criterion there is the per-cycle one of MODEL_VERSION <= 5; at 5 Hz five cycles, so a drift of steady_tol per cycle is no longer called steady) [s]; default 1.0"
+        description: "time span between the points of the steady criterion and of the speed restart: m = ceil(steady_span_s f) cycles (one cycle at f <= 1 Hz, five at 5 Hz) [s]; default 1.0"
         type: number
         exclusiveMinimum: 0.0
       speed_restarts:
-        description: "Aitken restarts of the forward speed (docs/model.md §4.3): after 3 m cycles the cycle speeds U(k-2m), U(k-m), U(k) are extrapolated (Aitken delta^2) and the body's velocity is shifted along the swimming direction by the predicted remaining change; 0 = relax from rest as until MODEL_VERSION 5; default 2"
+        description: "Aitken restarts of the forward speed (docs/model.md §4.3): at a cycle that is not steady, from cycle 3 m on and 2 m + 1 cycles after the last restart, the cycle speeds U(k-2m), U(k-m), U(k) are extrapolated (Aitken delta^2) and the body's velocity is shifted along the swimming direction by the predicted remaining change; 0 = relax from rest as until MODEL_VERSION 5; default 2"
         type: integer
         minimum: 0
       avg_cycles:
-        description: "cycles averaged for the metrics; default 5"
+        description: "minimum number of whole cycles averaged for the metrics: the analysis window is max(avg_cycles, m) cycles, m = ceil(steady_span_s f), so it spans at least steady_span_s (5 cycles until MODEL_VERSION 6); default 1"
         type: integer
         minimum: 1
       buckling_rule:
