@@ -53,8 +53,10 @@ PARAM_COLUMNS = {
 
 #: run information copied from the global attributes (after the metrics). The case file's
 #: ``wall_time_s`` is left out on purpose: it differs between reruns, and the tables must be
-#: byte-identical for the same config (per-case timings: the simulate rule's benchmark files,
-#: results/benchmarks/simulate/<case-id>.tsv).
+#: byte-identical for the same config. Timings: each case file's ``wall_time_s`` attribute (its
+#: share of its ensemble job's integration time) and Snakemake's per-job benchmark files,
+#: results/benchmarks/simulate/sims<NNN>.tsv for an ensemble job (rule simulate_sims<NNN>) or
+#: <case-id>.tsv for a one-case job (rule simulate).
 INFO_COLUMNS = ("status", "message", "nfev", "njev", "nlu", "n_steps", "t_end_s", "model_version")
 
 FLOAT_FORMAT = "%.10g"

@@ -4,10 +4,11 @@
 #   export HDF5_USE_FILE_LOCKING=FALSE
 #   snakemake --workflow-profile workflow/profiles/slurm --configfile config/smoke.yaml
 #
-# Only the simulate jobs (ensembles of cases) are submitted with sbatch, 2 per SLURM job (`group-components`
-# below). The quick rules (all, aggregate, tables, figure_spec, the figures, animation) are
-# localrules: they run on the machine where you start Snakemake, which stays there and polls
-# SLURM. Details: docs/cluster.md.
+# Only the simulate jobs go through sbatch: rules simulate_sims<NNN> (an ensemble of cases each,
+# config sim_jobs) and simulate (one case). They carry `group: "sims"`, so up to 2 of them share
+# one SLURM job (`group-components` below). Every other rule (all, aggregate, tables,
+# figure_spec, the figures, animation) is a localrule (`localrule: True`): it runs on the machine
+# where you start Snakemake, which stays there and polls SLURM. Details: docs/cluster.md.
 #
 # No account or partition here on purpose: they are site-specific. Add yours with
 #   --default-resources slurm_account=myproj slurm_partition=compute
@@ -61,8 +62,8 @@ default-resources:
 #       simulate: {slurm_account: myproj, slurm_partition: compute}
 #   All SLURM jobs are simulate jobs: the other rules are localrules.
 
-# The simulate rules carry `group: "sims"` (workflow/rules/simulate.smk): each simulate job is
-# already an ensemble of ~18 cases (config sim_jobs); `sims=2` => up to 2 such jobs per SLURM
-# job, run `cores` at a time inside the allocation.
+# The simulate rules carry `group: "sims"` (workflow/rules/simulate.smk): each ensemble job
+# already holds ~18 cases (config sim_jobs); `sims=2` => up to 2 simulate jobs per SLURM job,
+# run `cores` at a time inside the allocation.
 group-components:
   - sims=2
