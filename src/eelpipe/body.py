@@ -39,7 +39,7 @@ class Body:
     Attributes (SI): ``h`` link length; ``s_link``/``s_joint`` arclengths; ``mass`` (kg) and
     ``inertia`` (kg m^2) per link; ``radius`` Taylor radius per link (m); ``k`` spring constant
     (N, per unit strain), ``gamma`` damping (N s), ``w`` moment arm (m) per joint;
-    ``area_joint`` = a*b at the joints (m^2); ``lateral``/``vertical`` semi-axes at links.
+    ``area_joint`` = a*b at the joints (m^2).
     """
 
     n: int
@@ -53,9 +53,6 @@ class Body:
     gamma: Array
     w: Array
     area_joint: Array
-    lateral_link: Array
-    vertical_link: Array
-    lateral_joint: Array
 
     @property
     def total_mass(self) -> float:
@@ -84,5 +81,4 @@ def make_body(p: ModelParams) -> Body:
     gamma = 0.5 * np.pi * p.mu_b_Pa_s * area_j                # gamma = (pi/2) mu_b a b (§1.4)
     w = lat_j / 2.0                                           # w = lateral/2       (Eq. 12)
     return Body(n=N, h=h, s_link=s_link, s_joint=s_joint, mass=mass, inertia=inertia,
-                radius=ver_l, k=k, gamma=gamma, w=w, area_joint=area_j,
-                lateral_link=lat_l, vertical_link=ver_l, lateral_joint=lat_j)
+                radius=ver_l, k=k, gamma=gamma, w=w, area_joint=area_j)

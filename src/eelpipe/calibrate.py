@@ -85,7 +85,6 @@ BASELINE = {"E_Pa": 1.0e5, "D": 0.01, "freq_Hz": 1.0, "mu_b_Pa_s": 3.0e3, "n_lin
 # ---- the declared search -------------------------------------------------------------------------
 
 GEOMETRIES = ("swapped", "literal")
-MUSCLE_MODELS = ("caf_only", "hill")
 DUTY_GRID = (0.25, 0.36, 0.50)
 LAMBDA_GRID = (1.0, 1.15, 1.3, 1.45)
 #: sigma_ref grid per geometry (Pa). Swapped: option A (P0 = 60.86 kPa) up to just below the

@@ -102,8 +102,9 @@ class CalciumTable:
     Every muscle sees the same periodic stimulus shifted by its phase lag ``lag`` (cycles). A
     muscle whose stimulus is off at t = 0 stays at rest until its first onset, so all such muscles
     share one trajectory shifted in time; muscles whose stimulus is on at t = 0 start part-way
-    through a pulse and get their own trajectory for the first cycles. After ``n_transient``
-    cycles every muscle is on the common periodic orbit (checked to ``tol``).
+    through a pulse and get their own trajectory for the first cycles. After a few transient
+    cycles (at most ``max_transient_cycles``) every muscle is on the common periodic orbit
+    (checked to ``tol``).
 
     The table holds CaF and dCaF/dt on a uniform grid of the local phase, ``n_per_cycle`` points
     per cycle; :meth:`caf` interpolates with cubic Hermite polynomials.
@@ -139,30 +140,22 @@ class CalciumTable:
         ca_cycles, caf_cycles = [], []
         t_grid = grid1 * T
         pieces = first
-        n_trans = 0
         for cycle in range(max_transient_cycles):
             ca, caf = _integrate_pieces(y, pieces, p, t_grid)
             ca_cycles.append(ca[:, :-1])
             caf_cycles.append(caf[:, :-1])
             y_next = np.concatenate([ca[:, -1], caf[:, -1]])
-            n_trans = cycle + 1
             if cycle > 0 and np.max(np.abs(y_next - y)) < tol:
                 break
             y = y_next
             pieces = [(a, b, u, ones) for a, b, u in pieces_per_cycle]
         else:
             raise RuntimeError("calcium kinetics did not become periodic")
-        self.n_transient = n_trans
-        ca_all = np.concatenate(ca_cycles, axis=1)                   # (K, n_trans * n_per_cycle)
+        ca_all = np.concatenate(ca_cycles, axis=1)                   # (K, n_cycles * n_per_cycle)
         caf_all = np.concatenate(caf_cycles, axis=1)
-        # append the periodic cycle (the last one) so that sigma >= n_trans wraps into it
-        self._ca_per = ca_cycles[-1][0]
-        self._caf_per = caf_cycles[-1][0]
         u_grid = (np.mod(np.arange(ca_all.shape[1]) * dsig, 1.0) < duty).astype(float)
         _, dcaf = calcium_rhs(ca_all, caf_all, u_grid, p)            # d/dt; value is continuous
-        self._ca_per = ca_cycles[-1][0]
-        self._caf_per = caf_cycles[-1][0]
-        self.starts = starts
+        self._caf_per = caf_cycles[-1][0]       # the periodic orbit, for periodic_caf()
         # cubic Hermite coefficients per interval (value c0..c3 in the local coordinate 0..1);
         # the interval after the last tabulated point wraps to the start of the periodic cycle;
         # one extra all-zero interval per class serves muscles still at rest (sigma < 0)
