@@ -46,6 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     import xarray as xr
 
     from eelpipe.figures.registry import REGISTRY
+    from eelpipe.io import OK_STATUSES
 
     def check_file(rel: str) -> bool:
         path = root / rel
@@ -98,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
                             f"{sorted(planned - set(ids))}, extra {sorted(set(ids) - planned)}")
         for _, row in df.iterrows():
             status = row["status"]
-            if status in ("ok", "not_steady"):
+            if status in OK_STATUSES:
                 bad = [m for m in CORE_METRICS if m not in df.columns or not math.isfinite(row[m])]
                 if bad:
                     problems.append(f"cases.csv: {row['case_id']} ({status}) has NaN {bad}")

@@ -228,7 +228,7 @@ def test_every_figure_writes_its_files(name: str, rendered: dict) -> None:
     for ext in exts:
         out = prefix.with_name(prefix.name + "." + ext)
         assert out.is_file() and out.stat().st_size > 0, out
-    assert not list(prefix.parent.glob("*.tmp*"))
+    assert not [p for p in prefix.parent.iterdir() if ".tmp" in p.name]   # io.atomic_output
     if name != "animation":
         assert len(_csv(name, rendered)) > 0
 

@@ -21,15 +21,12 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from .io import OK_STATUSES, atomic_output  # OK_STATUSES: the statuses with metrics
 from .params import ParameterError, case_id, parse_case_id
-
-#: statuses whose metrics are meaningful (docs/case-file.md); others get NaN metrics
-VALID_STATUSES = ("ok", "not_steady")
 
 #: metrics every table has (NaN when a file lacks one), in this order
 REQUIRED_METRICS = (
@@ -142,7 +139,7 @@ def read_case(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, d
         raise AggregateError(f"case file {path}: attribute case_id {cid!r} does not match its "
                              f"parameters (which give {expected!r})")
 
-    valid = status in VALID_STATUSES
+    valid = status in OK_STATUSES
     for name in REQUIRED_METRICS:
         row[name] = _as_float(scalars.get(name, math.nan)) if valid else math.nan
     for name in sorted(set(scalars) - set(REQUIRED_METRICS)):
@@ -219,23 +216,10 @@ def metric_columns(df) -> list[str]:
 
 # ---- writing ---------------------------------------------------------------------------------------
 
-def _atomic_target(path: str | os.PathLike[str]) -> tuple[Path, str]:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    return path, tmp
-
-
 def write_csv(df, path: str | os.PathLike[str]) -> None:
     """Deterministic CSV (``%.10g`` floats, ``NaN``, ``\\n`` line ends), written atomically."""
-    path, tmp = _atomic_target(path)
-    try:
+    with atomic_output(path) as tmp:
         df.to_csv(tmp, index=False, float_format=FLOAT_FORMAT, na_rep="NaN", lineterminator="\n")
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def hypercube(df, mu_Pa_s: float = 3.0e3, n_links: int = 40):
@@ -291,13 +275,8 @@ def write_nc(ds, path: str | os.PathLike[str]) -> None:
     for name, var in ds.data_vars.items():
         if var.dtype.kind == "f":
             encoding[name] = {"_FillValue": float("nan")}
-    path, tmp = _atomic_target(path)
-    try:
+    with atomic_output(path) as tmp:
         ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def optimal_stiffness(df, case_ids: Sequence[str] | None = None):

@@ -65,6 +65,7 @@ from typing import Any
 
 import numpy as np
 
+from .io import OK_STATUSES, atomic_output
 from .params import ModelParams
 
 # ---- targets and loss ----------------------------------------------------------------------------
@@ -290,7 +291,7 @@ def score(row: dict[str, Any], wave_def: str, use_extrap: bool) -> dict[str, Any
     extrap_ok = use_extrap and np.isfinite(row.get("U_extrap", math.nan))
     U_used = row["U_extrap"] if extrap_ok else U
     V = row["V_disp"] if wave_def == "disp" else row["V_curv"]
-    ok = row["status"] in ("ok", "not_steady")
+    ok = row["status"] in OK_STATUSES
     out = {k: row.get(k) for k in ("stage", "protocol", *CHOICE_FIELDS, "status", "U", "V_disp",
                                    "V_curv", "zeta", "k_eff_min_N_m2", "tail_amp_mm", "wall_s")}
     out.update(wave_def=wave_def, U_used=U_used, V=V, eta=eta_of(U_used, V),
@@ -387,9 +388,8 @@ def _fmt(v: Any) -> Any:
 
 
 def write_candidates(cands: list[dict[str, Any]], path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
     order = sorted(cands, key=lambda c: (c["loss"] if np.isfinite(c["loss"]) else 1e300))
-    with open(path, "w", newline="") as fh:
+    with atomic_output(path) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=CAND_COLUMNS)
         w.writeheader()
         for c in order:
@@ -414,8 +414,7 @@ def write_chosen(chosen: dict[str, Any], path: Path, extra: dict[str, Any]) -> N
                 "+ ((zeta-0.672)/0.05)^2",
         **extra,
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w") as fh:
+    with atomic_output(path) as tmp, open(tmp, "w") as fh:
         fh.write("# eelpipe calibration result (eelpipe calibrate); see docs/model-choices.md\n")
         yaml.safe_dump(doc, fh, sort_keys=False)
 
@@ -453,9 +452,8 @@ SENS_COLUMNS = ("parameter", "factor", "value", "status", "protocol", "U", "dU_r
 
 
 def write_rows(rows: list[dict[str, Any]], cols: Iterable[str], path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
     cols = list(cols)
-    with open(path, "w", newline="") as fh:
+    with atomic_output(path) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=cols)
         w.writeheader()
         for r in rows:
@@ -531,8 +529,8 @@ def reference_figure(rows: list[dict[str, Any]], path: Path, label: str = "eelpi
     ax.set_title("Baseline (E = 0.1 MPa, D = 0.01, f = 1 Hz, N = 40): model vs study", fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=150)
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, dpi=150)
     plt.close(fig)
 
 

@@ -65,6 +65,7 @@ from .calibrate import (
     loss_of,
     simulate_metrics,
 )
+from .io import OK_STATUSES
 from .params import ModelParams
 
 MOMENTS = ("linear", "continuum")
@@ -224,7 +225,7 @@ def score(row: dict[str, Any], wave_def: str, use_extrap: bool) -> dict[str, Any
     U = row["U"]
     U_used = row["U_extrap"] if use_extrap and np.isfinite(row["U_extrap"]) else U
     V = row["V_disp"] if wave_def == "disp" else row["V_curv"]
-    ok = row["status"] in ("ok", "not_steady")
+    ok = row["status"] in OK_STATUSES
     ch = json.loads(row["changes"])
     return {**{f: ch.get(f) for f in CHOICE_FIELDS}, "stage": row["stage"],
             "protocol": row["protocol"], "status": row["status"], "wave_def": wave_def,

@@ -17,8 +17,10 @@ this module (xarray is imported where a Dataset is made or read).
 
 from __future__ import annotations
 
+import contextlib
 import os
-import tempfile
+import secrets
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -35,6 +37,9 @@ if TYPE_CHECKING:
 # (~0.4 s), which readers of case files (``eelpipe metrics``, figures) do not need.
 
 FULL_RECORD_DT_S = 0.01
+#: the statuses whose case files carry metrics (docs/case-file.md): every other status
+#: (diverged, buckled, timeout, solver_failed) has NaN metrics. The one definition: tables,
+#: figures, calibration and the CLI import it from here.
 OK_STATUSES = ("ok", "not_steady")
 
 
@@ -291,31 +296,47 @@ def _attrs(res: Any) -> dict[str, Any]:
     return attrs
 
 
+@contextlib.contextmanager
+def atomic_output(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """Write a file atomically: ``with atomic_output(path) as tmp:`` write to ``tmp``.
+
+    ``tmp`` is a new hidden name in ``path``'s folder (created if needed) that keeps its
+    extension (``.<name>.<random>.tmp<ext>``, for writers that pick the format from it). When
+    the block ends normally the file is fsynced and renamed onto ``path`` (``os.replace``), so a
+    reader sees the old file or the whole new one, never a partial one; when it raises, the
+    temporary file is removed. Every output of the package (case files, tables, figures) is
+    written through this.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp{path.suffix}")
+    try:
+        yield tmp
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
 def write_case(ds: xr.Dataset | CaseData, path: str | os.PathLike[str]) -> Path:
-    """Write atomically: temp file in the same folder, fsync, os.replace.
+    """Write a case file atomically (:func:`atomic_output`: temp file in the same folder, fsync,
+    os.replace).
 
     An xarray Dataset goes through ``to_netcdf``; a :class:`CaseData` through
     :func:`_write_netcdf4` (no xarray), which gives the same file.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp.nc", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_output(path) as tmp:
         if isinstance(ds, CaseData):
-            _write_netcdf4(ds, tmp)
+            _write_netcdf4(ds, str(tmp))
         else:
             encoding = {name: {"_FillValue": None} for name in ds.coords}
             for name, var in ds.data_vars.items():
                 if var.ndim >= 1:
                     encoding[name] = dict(COMPRESSION)
             ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding)
-        with open(tmp, "rb") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return path
 
 

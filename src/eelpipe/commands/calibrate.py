@@ -125,6 +125,7 @@ def run_round2(args: argparse.Namespace, out: Path, tables: Path, figs: Path, lo
 
     from .. import calibrate as cal
     from .. import calibrate_round2 as r2
+    from ..io import atomic_output
 
     res = r2.search(out, workers=args.workers, log=log, quick=args.quick)
     cal.write_rows(sorted(res["candidates"], key=lambda c: (c["loss"] if math.isfinite(
@@ -157,8 +158,7 @@ def run_round2(args: argparse.Namespace, out: Path, tables: Path, figs: Path, lo
                                   cal_tolerances(), b3_label="(steady runs)")
         cal.write_rows(rows, cal.REF_COLUMNS, tables / "reference_check.csv")
         cal.reference_figure(rows, figs / "reference_check.png")
-    out.mkdir(parents=True, exist_ok=True)
-    with open(out / "chosen_round2.yaml", "w") as fh:
+    with atomic_output(out / "chosen_round2.yaml") as tmp, open(tmp, "w") as fh:
         fh.write("# eelpipe calibrate --round 2 (docs/model-choices.md §5)\n")
         yaml.safe_dump(doc, fh, sort_keys=False)
     print(f"eelpipe calibrate --round 2: {len(res['candidates'])} scored rows, "

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ..io import atomic_output
 from . import common as c
 from .registry import REGISTRY
 
@@ -351,11 +352,9 @@ def _save_gif_still(fig: Any, out_prefix: Path) -> Path:
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     out = out_prefix.with_name(out_prefix.name + ".gif")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out_prefix.name + ".tmp.gif")
     anim = FuncAnimation(fig, lambda _i: [], frames=1, blit=False, cache_frame_data=False)
-    anim.save(str(tmp), writer=PillowWriter(fps=1), dpi=60)
-    tmp.replace(out)
+    with atomic_output(out) as tmp:
+        anim.save(str(tmp), writer=PillowWriter(fps=1), dpi=60)
     return out
 
 
@@ -386,8 +385,6 @@ def animation(out_prefix: Path, *, table: Path | None = None, case_files: Sequen
     xs, ys = x[frames_idx], y[frames_idx]
     pad = 0.1
     out = out_prefix.with_name(out_prefix.name + ".gif")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out_prefix.name + ".tmp.gif")
     with c.style():
         fig = c.new_figure((5.0, 2.4))
         ax = fig.add_subplot()
@@ -409,6 +406,6 @@ def animation(out_prefix: Path, *, table: Path | None = None, case_files: Sequen
 
         anim = FuncAnimation(fig, update, frames=len(frames_idx), blit=False,
                              cache_frame_data=False)
-        anim.save(str(tmp), writer=PillowWriter(fps=fps), dpi=dpi)
-    tmp.replace(out)
+        with atomic_output(out) as tmp:
+            anim.save(str(tmp), writer=PillowWriter(fps=fps), dpi=dpi)
     return [out]

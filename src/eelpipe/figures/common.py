@@ -24,6 +24,8 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ..io import OK_STATUSES, atomic_output  # OK_STATUSES: the statuses with usable metrics
+
 STYLE = "eelpipe.styles.paper"
 
 #: float format of every CSV written next to a figure (fixed, so reruns are byte-identical)
@@ -35,8 +37,6 @@ PDF_METADATA: dict[str, Any] = {"CreationDate": None, "ModDate": None, "Producer
                                 "Creator": None}
 SVG_METADATA: dict[str, Any] = {"Date": None, "Creator": None}
 
-#: case statuses whose metrics are usable
-OK_STATUSES = ("ok", "not_steady")
 
 
 class FigureInputError(ValueError):
@@ -86,11 +86,9 @@ def no_data(ax: Any, text: str = "no data") -> None:
 
 def write_csv(data: pd.DataFrame, path: str | os.PathLike[str]) -> Path:
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    data.to_csv(tmp, index=False, float_format=CSV_FLOAT_FORMAT, na_rep="nan",
-                lineterminator="\n")
-    os.replace(tmp, path)
+    with atomic_output(path) as tmp:
+        data.to_csv(tmp, index=False, float_format=CSV_FLOAT_FORMAT, na_rep="nan",
+                    lineterminator="\n")
     return path
 
 
@@ -103,10 +101,8 @@ def save_figure(fig: Figure, prefix: str | os.PathLike[str], data: pd.DataFrame 
     meta = {"png": PNG_METADATA, "pdf": PDF_METADATA, "svg": SVG_METADATA}
     for fmt in formats:
         out = prefix.with_name(prefix.name + "." + fmt)
-        tmp = out.with_name(out.name + ".tmp")
-        with open(tmp, "wb") as fh:
+        with atomic_output(out) as tmp, open(tmp, "wb") as fh:
             fig.savefig(fh, format=fmt, metadata=dict(meta.get(fmt, {})))
-        os.replace(tmp, out)
         written.append(out)
     if data is not None:
         written.append(write_csv(data, prefix.with_name(prefix.name + ".csv")))
