@@ -42,8 +42,7 @@ def main() -> None:
     ap.add_argument("--case-list", default=None, help="file with every expected case id")
     args = ap.parse_args()
 
-    import netCDF4
-
+    from eelpipe.io import read_attrs
     from eelpipe.params import parse_case_id
 
     root = Path(args.results)
@@ -51,10 +50,10 @@ def main() -> None:
     for nc in sorted((root / "cases").glob("*.nc")):
         case = nc.stem
         bench = root / "benchmarks" / "simulate" / f"{case}.tsv"
-        with netCDF4.Dataset(nc) as ds:
-            status = str(ds.getncattr("status"))
-            t_end = float(ds.getncattr("t_end_s"))
-            wall = float(ds.getncattr("wall_time_s"))
+        attrs = read_attrs(nc)
+        status = str(attrs["status"])
+        t_end = float(attrs["t_end_s"])
+        wall = float(attrs["wall_time_s"])
         if bench.exists():
             wall = float(bench.read_text().splitlines()[1].split("\t")[0])
         rows.append({"case": case, "f": parse_case_id(case)["freq_Hz"], "status": status,

@@ -145,7 +145,7 @@ def test_concurrent_writers_never_leave_a_mixed_file(tmp_path):
     ds = io.read_case(out)
     assert ds.attrs["status"] == "ok"
     assert np.isfinite(float(ds.speed_BL_per_s))
-    assert not list(tmp_path.glob("*.tmp.nc"))
+    assert not [p for p in tmp_path.iterdir() if ".tmp" in p.name]   # hidden temporary files
 
 
 def test_failed_write_keeps_the_previous_file(tmp_path, monkeypatch):
@@ -164,4 +164,4 @@ def test_failed_write_keeps_the_previous_file(tmp_path, monkeypatch):
     with pytest.raises(OSError, match="disk full"):
         io.write_case(ds, path)
     assert path.read_bytes() == before
-    assert not list(tmp_path.glob("*.tmp.nc"))
+    assert not [p for p in tmp_path.iterdir() if ".tmp" in p.name]   # hidden temporary files

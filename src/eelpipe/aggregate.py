@@ -1,8 +1,9 @@
 """Aggregate the scalar metrics of many case files into tables.
 
 Reads each ``results/cases/<case-id>.nc`` (layout: ``docs/case-file.md``) with
-``xr.open_dataset(path, engine="netcdf4")`` inside a ``with`` block and keeps only the 0-d variables
-and the global attributes, so thousands of files aggregate quickly and no file stays open.
+``xr.open_dataset(path, engine="netcdf4")`` inside a ``with`` block (:func:`read_row`) and keeps
+only the 0-d variables and the global attributes, so thousands of files aggregate quickly and no
+file stays open.
 
 Outputs
 -------
@@ -87,9 +88,11 @@ def _as_float(value: Any) -> float:
         return math.nan
 
 
-def read_case(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, dict[str, str]]]:
+def read_row(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, dict[str, str]]]:
     """One table row (params, scalar metrics, run info) and the ``units``/``long_name`` of the
-    scalar variables of one case file."""
+    scalar variables of one case file (only its 0-d variables and global attributes are read;
+    :func:`eelpipe.io.read_case` loads a whole file, :func:`eelpipe.io.read_attrs` only the
+    attributes)."""
     import xarray as xr
 
     path = Path(path)
@@ -178,7 +181,7 @@ def collect(paths: Iterable[str | os.PathLike[str]]):
     meta: dict[str, dict[str, str]] = {}
     seen: dict[str, str] = {}
     for p in paths:
-        row, m = read_case(p)
+        row, m = read_row(p)
         if row["case_id"] in seen:
             raise AggregateError(f"case file {p}: case {row['case_id']!r} is also in "
                                  f"{seen[row['case_id']]}")

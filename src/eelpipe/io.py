@@ -412,6 +412,20 @@ def read_case(path: str | os.PathLike[str]) -> xr.Dataset:
         raise ValueError(f"cannot read case file {path}: {exc}") from exc
 
 
+def read_attrs(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The global attributes of a case file as Python values (status, t_end_s, wall_time_s,
+    param_*, ...), read with netCDF4 alone: fast, for progress reports over many files.
+    A file that cannot be read raises ValueError naming it."""
+    import netCDF4
+
+    try:
+        with netCDF4.Dataset(path) as nc:
+            return {k: (v.item() if hasattr(v, "item") else v)
+                    for k, v in ((k, nc.getncattr(k)) for k in nc.ncattrs())}
+    except (OSError, ValueError, RuntimeError) as exc:
+        raise ValueError(f"cannot read case file {path}: {exc}") from exc
+
+
 def scalar_metrics(ds: xr.Dataset | CaseData) -> dict[str, Any]:
     """The JSON-able summary printed by ``eelpipe metrics``."""
     out: dict[str, Any] = {"case_id": ds.attrs.get("case_id"), "status": ds.attrs.get("status")}

@@ -24,7 +24,7 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from ..io import OK_STATUSES, atomic_output  # OK_STATUSES: the statuses with usable metrics
+from ..io import OK_STATUSES, atomic_output, read_case  # OK_STATUSES: statuses with metrics
 
 STYLE = "eelpipe.styles.paper"
 
@@ -302,18 +302,16 @@ class Case:
 
 
 def read_cases(paths: Iterable[str | os.PathLike[str]]) -> list[Case]:
-    import xarray as xr
-
+    """The case files, each loaded whole with :func:`eelpipe.io.read_case`."""
     cases = []
     for p in paths:
         p = Path(p)
         if not p.is_file():
             raise FigureInputError(f"case file not found: {p}")
         try:
-            with xr.open_dataset(p, engine="netcdf4") as ds:
-                cases.append(Case(p, ds.load()))
-        except OSError as exc:
-            raise FigureInputError(f"cannot read case file {p}: {exc}") from None
+            cases.append(Case(p, read_case(p)))
+        except ValueError as exc:   # read_case's message names the file
+            raise FigureInputError(str(exc)) from None
     return cases
 
 
