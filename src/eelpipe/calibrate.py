@@ -566,7 +566,7 @@ def buckling_rows(choice: dict[str, Any], corners: Iterable[tuple[float, float, 
         ch = res.chain
         # the static bound D sigma_ref (chi_L + chi_R)/E < 4 pi w^2/h^2, at chi_L + chi_R = 1
         w = ch.w[ch.active]
-        margin = float(np.min(4 * np.pi * w**2 / ch.h**2))
+        margin = float(np.min(4 * np.pi * w**2 / ch.link_m**2))
         rows.append({"E_Pa": E, "D": D, "freq_Hz": f, "status": res.status,
                      "D_sigma_over_E": D * p.sigma_ref_effective_Pa / E, "bound_4pi_w2_h2_min": margin,
                      "t_reached_s": float(res.t[-1]) if res.t.size else 0.0,

@@ -20,6 +20,10 @@ Two classes:
 
 The strains (Eqs. 7-10), the joint moments (Eqs. 5-11) and the mass matrix (§1.5) are each one
 module-level function used by both classes.
+
+Names: the formulas' h (link length), k (joint spring constant) and C (summation matrix, §1.2)
+are ``link_m``, ``k_spring`` and ``C_sum`` in the code (in :mod:`eelpipe.radau` h is the step
+size and C the collocation nodes); ``K`` is the number of cases of an ensemble.
 """
 
 from __future__ import annotations
@@ -71,14 +75,15 @@ def joint_moments(fL: Array, fR: Array, psi: Array, psid: Array, c: dict[str, An
                   ) -> tuple[Array, Array, Array]:
     """Muscle, elastic and damping joint moments (N m), any leading shape (§1.3).
 
-    ``c`` holds the joint constants (broadcastable against the joints axis): ``k`` (N), ``gam``
-    (N s), ``w`` (m), ``two_w_h``, ``EI_h`` = 2kw^2/h (N m), ``damp_h`` = 2 gamma w^2/h (N m s),
-    ``tension_h`` (m; h/4 for 'linear', 0 for 'continuum'), ``link_m`` and ``exact``."""
+    ``c`` holds the joint constants (broadcastable against the joints axis): ``k_spring`` (N),
+    ``gam`` (N s), ``w`` (m), ``two_w_h``, ``EI_h`` = 2kw^2/h (N m), ``damp_h`` = 2 gamma w^2/h
+    (N m s), ``tension_h`` (m; h/4 for 'linear', 0 for 'continuum'), ``link_m`` (h) and
+    ``exact``."""
     if c["exact"]:
         # M_j = G_L L_L - G_R L_R, G = f + k Delta + gamma Delta_dot (Eqs. 5-10, sign A5)
         dR, dL, dRd, dLd, LR, LL = strains(psi, psid, c["w"], c["two_w_h"], c["link_m"])
         M_mus = fL * LL - fR * LR
-        M_el = c["k"] * (dL * LL - dR * LR)
+        M_el = c["k_spring"] * (dL * LL - dR * LR)
         M_damp = c["gam"] * (dLd * LL - dRd * LR)
     else:
         # Eq. 11: (fL - fR) w + [2kw^2 - h^2/4 (fL + fR)] psi/h + 2 gamma w^2 psid/h
@@ -139,38 +144,39 @@ class Chain:
         self.p = p
         self.body = body or make_body(p)
         b = self.body
-        N, h = b.n, b.h
-        self.N, self.h = N, h
+        N, link_m = b.n, b.h
+        self.N, self.link_m = N, link_m
         self.nq = N + 2
-        # C_ij = [j <= i-1] + [2 <= j <= i]  (§1.2), so r_i = r_1 + h/2 sum_j C_ij tau_j
+        # the summation matrix C_ij = [j <= i-1] + [2 <= j <= i]  (§1.2), so that
+        # r_i = r_1 + h/2 sum_j C_ij tau_j (C_sum; h = link_m, the link length)
         i = np.arange(N)[:, None]
         j = np.arange(N)[None, :]
-        self.C = ((j <= i - 1).astype(float) + ((j >= 1) & (j <= i)).astype(float))
+        self.C_sum = ((j <= i - 1).astype(float) + ((j >= 1) & (j <= i)).astype(float))
         m = b.mass
         self.m = m
         self.M_tot = float(m.sum())
-        self.Ctm = self.C.T @ m                                    # (C^T m)_j
-        self.Mc = (h * h / 4.0) * (self.C.T * m) @ self.C          # (h^2/4) C^T diag(m) C
+        self.Ctm = self.C_sum.T @ m                                # (C^T m)_j
+        self.Mc = (link_m * link_m / 4.0) * (self.C_sum.T * m) @ self.C_sum  # (h^2/4) C^T diag(m) C
         self.J = b.inertia
         # joints
-        self.k, self.gam, self.w = b.k, b.gamma, b.w
+        self.k_spring, self.gam, self.w = b.k, b.gamma, b.w
         self.EI = 2.0 * b.k * b.w**2                               # 2 k w^2
         self.damp = 2.0 * b.gamma * b.w**2                         # 2 gamma w^2
-        self.two_w_h = 2.0 * b.w / h
+        self.two_w_h = 2.0 * b.w / link_m
         # muscles on the span [s_a, s_e] (§3.1): the active joints are a contiguous tail segment
         # (with 'cell', joints beyond s_e keep their muscle states with zero cross-section)
         s_a, s_e = p.s_active_L * p.length_m, p.s_active_end_L * p.length_m
         if p.active_edge == "cell":
             # active fraction of each joint's cell [s_j - h/2, s_j + h/2] within [s_a, s_e]
-            lo = np.maximum(b.s_joint - 0.5 * h, s_a)
-            hi = np.minimum(b.s_joint + 0.5 * h, s_e)
-            frac = np.clip((hi - lo) / h, 0.0, 1.0)
+            lo = np.maximum(b.s_joint - 0.5 * link_m, s_a)
+            hi = np.minimum(b.s_joint + 0.5 * link_m, s_e)
+            frac = np.clip((hi - lo) / link_m, 0.0, 1.0)
             frac[frac < 1e-9] = 0.0
-            self.active = np.nonzero(b.s_joint >= s_a - 0.5 * h)[0]
+            self.active = np.nonzero(b.s_joint >= s_a - 0.5 * link_m)[0]
             weight = frac[self.active]
         else:
-            self.active = np.nonzero(b.s_joint >= s_a - 1e-9 * h)[0]
-            weight = (b.s_joint[self.active] <= s_e + 1e-9 * h).astype(float)
+            self.active = np.nonzero(b.s_joint >= s_a - 1e-9 * link_m)[0]
+            weight = (b.s_joint[self.active] <= s_e + 1e-9 * link_m).astype(float)
         self.n_act = self.active.size
         self.j0 = int(self.active[0]) if self.n_act else N - 1
         if self.n_act and not np.array_equal(self.active, np.arange(self.j0, N - 1)):
@@ -190,28 +196,35 @@ class Chain:
         self.exact = p.moment == "exact"
         # Eq. 11's tension term -(h^2/4)(f_L + f_R) psi/h, written as tension_h (f_L + f_R) psi:
         # h/4 for 'linear', 0 for 'continuum' (its h -> 0 limit, §7 A21)
-        self._tension_h = 0.25 * h if p.moment == "linear" else 0.0
+        self._tension_h = 0.25 * link_m if p.moment == "linear" else 0.0
         # the same term in K_eff (§1.3): also present in the exact form, absent in 'continuum'
-        self._keff_tension = 0.0 if p.moment == "continuum" else 0.25 * h**2
+        self._keff_tension = 0.0 if p.moment == "continuum" else 0.25 * link_m**2
         self.fluid = p.fluid
         self.radius = b.radius
         #: per-case constants of the dynamics (what ChainEnsemble stacks)
         self.consts: dict[str, Any] = {
-            "m": m, "M_tot": self.M_tot, "hCtm": 0.5 * h * self.Ctm, "Mc": self.Mc,
-            "J": self.J, "k": self.k, "gam": self.gam, "w": self.w, "two_w_h": self.two_w_h,
-            "EI_h": self.EI / h, "damp_h": self.damp / h, "tension_h": self._tension_h,
+            "m": m, "M_tot": self.M_tot, "hCtm": 0.5 * link_m * self.Ctm, "Mc": self.Mc,
+            "J": self.J, "k_spring": self.k_spring, "gam": self.gam, "w": self.w,
+            "two_w_h": self.two_w_h,
+            "EI_h": self.EI / link_m, "damp_h": self.damp / link_m, "tension_h": self._tension_h,
             "two_w_h_act": self.two_w_h[self.j0:],
             "cA2": self.force_scale * np.concatenate([self.area_act, self.area_act]),
             "radius": self.radius, "rho_f": p.rho_f_kg_m3, "mu_f": p.mu_f_Pa_s,
             "C_D": p.C_D, "C_T": p.C_T,
-            "link_m": h, "exact": self.exact,
+            "link_m": link_m, "exact": self.exact,
         }
         self._ensemble: ChainEnsemble | None = None
 
     @property
+    def h(self) -> float:
+        """The link length (m): an alias of :attr:`link_m`, still read by
+        :func:`eelpipe.io.build_case`."""
+        return self.link_m
+
+    @property
     def structure(self) -> tuple[Any, ...]:
         """What cases must share to be integrated as one ensemble."""
-        return (self.N, self.h, self.hill, self.fluid, self.exact, self._tension_h, self.j0,
+        return (self.N, self.link_m, self.hill, self.fluid, self.exact, self._tension_h, self.j0,
                 self.n_act, self.n_state, tuple(getattr(self.p, f) for f in _SHARED_FIELDS))
 
     @property
@@ -224,7 +237,7 @@ class Chain:
     # ---- initial state (§4.3): straight, at rest, head tip at the origin ---------------------
     def initial_state(self) -> Array:
         y = np.zeros(self.n_state)
-        y[0] = self.h / 2.0
+        y[0] = self.link_m / 2.0
         if self.hill:
             y[self.i_lc:self.i_en] = mus.initial_lc_mm(self.p)
         return y
@@ -233,15 +246,15 @@ class Chain:
     def positions(self, q: Array) -> tuple[Array, Array]:
         """Link-centre positions (x_i, y_i), shape (..., N), for q of shape (..., N+2)."""
         phi = q[..., 2:]
-        hx = 0.5 * self.h * np.cos(phi) @ self.C.T
-        hy = 0.5 * self.h * np.sin(phi) @ self.C.T
+        hx = 0.5 * self.link_m * np.cos(phi) @ self.C_sum.T
+        hy = 0.5 * self.link_m * np.sin(phi) @ self.C_sum.T
         return q[..., :1] + hx, q[..., 1:2] + hy
 
     def velocities(self, q: Array, qd: Array) -> tuple[Array, Array]:
         """Link-centre velocities (vx_i, vy_i)."""
         phi, om = q[..., 2:], qd[..., 2:]
-        vx = qd[..., :1] - 0.5 * self.h * (om * np.sin(phi)) @ self.C.T
-        vy = qd[..., 1:2] + 0.5 * self.h * (om * np.cos(phi)) @ self.C.T
+        vx = qd[..., :1] - 0.5 * self.link_m * (om * np.sin(phi)) @ self.C_sum.T
+        vy = qd[..., 1:2] + 0.5 * self.link_m * (om * np.cos(phi)) @ self.C_sum.T
         return vx, vy
 
     def com(self, q: Array) -> tuple[Array, Array]:
@@ -253,7 +266,7 @@ class Chain:
         phi = q[..., 2:]
         c, s = np.cos(phi), np.sin(phi)
         x, y = self.positions(q)
-        hx, hy = 0.5 * self.h * c, 0.5 * self.h * s
+        hx, hy = 0.5 * self.link_m * c, 0.5 * self.link_m * s
         px = np.concatenate([x[..., :1] - hx[..., :1], x + hx], axis=-1)
         py = np.concatenate([y[..., :1] - hy[..., :1], y + hy], axis=-1)
         return px, py
@@ -261,7 +274,7 @@ class Chain:
     # ---- muscles (§3) and joint moments (§1.3) -----------------------------------------------
     def strains(self, psi: Array, psid: Array) -> tuple[Array, Array, Array, Array, Array, Array]:
         """Delta_R, Delta_L, their rates and the arms L_R, L_L at every joint (§1.3, Eqs. 7-10)."""
-        return strains(psi, psid, self.w, self.two_w_h, self.h)
+        return strains(psi, psid, self.w, self.two_w_h, self.link_m)
 
     def muscle_chi(self, t: float | Array, lc: Array, dL_act: Array, dR_act: Array,
                    ) -> tuple[Array, Array, Array, Array]:
@@ -306,8 +319,8 @@ class Chain:
             c2, s2 = np.cos(0.5 * psi), np.sin(0.5 * psi)
             dR = c2 - 1.0 - self.two_w_h * s2
             dL = c2 - 1.0 + self.two_w_h * s2
-            return (0.5 * self.k * self.h * (dL**2 + dR**2)).sum(axis=-1)
-        return (0.5 * self.EI * psi**2 / self.h).sum(axis=-1)
+            return (0.5 * self.k_spring * self.link_m * (dL**2 + dR**2)).sum(axis=-1)
+        return (0.5 * self.EI * psi**2 / self.link_m).sum(axis=-1)
 
     def kinetic_energy(self, q: Array, qd: Array) -> Array:
         vx, vy = self.velocities(q, qd)
@@ -332,24 +345,24 @@ class Chain:
 
     def rhs_reference(self, t: float, y: Array) -> Array:
         """Readable right-hand side built from :meth:`joint_terms` (tests compare :meth:`rhs`)."""
-        N, h = self.N, self.h
+        N, link_m = self.N, self.link_m
         nq = self.nq
         q, qd = y[:nq], y[nq:2 * nq]
         phi, om = q[2:], qd[2:]
         c, s = np.cos(phi), np.sin(phi)
-        CT = self.C.T
+        CT = self.C_sum.T
         # link-centre velocities
-        vx = qd[0] - 0.5 * h * ((om * s) @ CT)
-        vy = qd[1] + 0.5 * h * ((om * c) @ CT)
+        vx = qd[0] - 0.5 * link_m * ((om * s) @ CT)
+        vy = qd[1] + 0.5 * link_m * ((om * c) @ CT)
         # centripetal part of the accelerations: alpha = -h/2 C (om^2 tau)
         om2 = om * om
-        ax = -0.5 * h * ((om2 * c) @ CT)
-        ay = -0.5 * h * ((om2 * s) @ CT)
+        ax = -0.5 * link_m * ((om2 * c) @ CT)
+        ay = -0.5 * link_m * ((om2 * s) @ CT)
         if self.fluid:
             p = self.p
             Wx, Wy = taylor_force(vx, vy, c, s, self.radius, p.rho_f_kg_m3, p.mu_f_Pa_s,
                                   p.C_D, p.C_T, p.vn_eps_m_s)
-            P_fluid = h * float(Wx @ vx + Wy @ vy)
+            P_fluid = link_m * float(Wx @ vx + Wy @ vy)
         else:
             Wx = Wy = np.zeros(N)
             P_fluid = 0.0
@@ -360,12 +373,12 @@ class Chain:
         dM[0] = Mj[0]
         dM[1:-1] = Mj[1:] - Mj[:-1]
         dM[-1] = -Mj[-1]
-        gx = h * Wx - self.m * ax
-        gy = h * Wy - self.m * ay
+        gx = link_m * Wx - self.m * ax
+        gy = link_m * Wy - self.m * ay
         R = np.empty(nq)
         R[0] = gx.sum()
         R[1] = gy.sum()
-        R[2:] = 0.5 * h * (-s * (gx @ self.C) + c * (gy @ self.C)) + dM
+        R[2:] = 0.5 * link_m * (-s * (gx @ self.C_sum) + c * (gy @ self.C_sum)) + dM
         acc = np.linalg.solve(self.mass_matrix(phi), R)
         dy = np.empty_like(y)
         dy[:nq] = qd
@@ -389,7 +402,7 @@ class Chain:
         accuracy is controlled by the error estimate.
         """
         J = self.ensemble.jacobian(np.array([float(t)]), y[None, :])
-        return dense_jacobian(self, {k: v[0] for k, v in J.items()})
+        return dense_jacobian(self, {key: v[0] for key, v in J.items()})
 
     # ---- output helpers ---------------------------------------------------------------------
     def k_eff_min(self, q: Array, t: float, lc: Array) -> float:
@@ -445,10 +458,10 @@ class ChainEnsemble:
         self.chains = chains
         self.K = len(chains)
         self.p0 = ch0.p
-        for name in ("N", "h", "nq", "hill", "fluid", "exact", "j0", "n_act", "active", "i_lc",
-                     "i_en", "n_state", "n_lc", "C"):
+        for name in ("N", "link_m", "nq", "hill", "fluid", "exact", "j0", "n_act", "active",
+                     "i_lc", "i_en", "n_state", "n_lc", "C_sum"):
             setattr(self, name, getattr(ch0, name))
-        self._hCT = 0.5 * self.h * self.C.T
+        self._hCT = 0.5 * self.link_m * self.C_sum.T
         self.vn_eps = ch0.p.vn_eps_m_s
         stacked: dict[str, Any] = {}
         for key, v0 in ch0.consts.items():
@@ -476,7 +489,7 @@ class ChainEnsemble:
                                      ).reshape(self.K, 1, 1),
                    "row0": np.stack([b + tb._row0 for b, tb in zip(base, tables, strict=True)]
                                     )[:, None, :]}
-            self._consts.update({"cal_" + k: v for k, v in cal.items()})
+            self._consts.update({"cal_" + key: v for key, v in cal.items()})
 
     # ---- per-case constants of a subset ---------------------------------------------------------
     def consts(self, idx: Array | None) -> dict[str, Any]:
@@ -487,7 +500,8 @@ class ChainEnsemble:
         if c is None:
             if len(self._cache) > 64:
                 self._cache.clear()
-            c = {k: (v[idx] if isinstance(v, np.ndarray) else v) for k, v in self._consts.items()}
+            c = {key: (v[idx] if isinstance(v, np.ndarray) else v)
+                 for key, v in self._consts.items()}
             self._cache[key] = c
         return c
 
@@ -511,7 +525,7 @@ class ChainEnsemble:
         A case whose state has blown up gets non-finite rows (no exception: its batch-mates go
         on); the caller decides what that means."""
         c = self.consts(idx)
-        _N, h, nq = self.N, self.h, self.nq
+        _N, link_m, nq = self.N, self.link_m, self.nq
         p = self.p0
         phi = Y[..., 2:nq]
         om = Y[..., nq + 2:2 * nq]
@@ -548,17 +562,17 @@ class ChainEnsemble:
         if self.fluid:
             Wx, Wy = taylor_force(vx, vy, cs, sn, c["radius"], c["rho_f"], c["mu_f"],
                                   c["C_D"], c["C_T"], self.vn_eps)
-            P_fluid = h * (np.einsum("...i,...i->...", Wx, vx)
+            P_fluid = link_m * (np.einsum("...i,...i->...", Wx, vx)
                            + np.einsum("...i,...i->...", Wy, vy))
-            G2 = np.stack([h * Wx + m * P4[2], h * Wy + m * P4[3]])
+            G2 = np.stack([link_m * Wx + m * P4[2], link_m * Wy + m * P4[3]])
         else:
             P_fluid = np.zeros(phi.shape[:-1])
             G2 = np.stack([m * P4[2], m * P4[3]])
-        CG = G2 @ self.C                                               # C^T g
+        CG = G2 @ self.C_sum                                           # C^T g
         R = np.empty((*phi.shape[:-1], nq))
         R[..., 0] = G2[0].sum(axis=-1)
         R[..., 1] = G2[1].sum(axis=-1)
-        R[..., 2:] = 0.5 * h * (cs * CG[1] - sn * CG[0]) + dM
+        R[..., 2:] = 0.5 * link_m * (cs * CG[1] - sn * CG[0]) + dM
         Mm = mass_matrix(cs, sn, c)                                    # (K, S, nq, nq)
         acc = _solve_stack(Mm, R)
         dy = np.empty_like(Y)
@@ -581,13 +595,13 @@ class ChainEnsemble:
         ``dvc_dpsi``, ``dvc_dlc`` (K, S, 2 n_act): derivatives of the CE velocity (Hill only).
         """
         c = self.consts(idx)
-        _N, h, nq = self.N, self.h, self.nq
+        _N, link_m, nq = self.N, self.link_m, self.nq
         p = self.p0
         phi = Y[..., 2:nq]
         psi = phi[..., 1:] - phi[..., :-1]
         psid = Y[..., nq + 3:2 * nq] - Y[..., nq + 2:2 * nq - 1]
-        w, k = c["w"], c["k"]
-        dR, dL, _dRd, _dLd, LR, LL = strains(psi, psid, w, c["two_w_h"], h)
+        w, k_spring = c["w"], c["k_spring"]
+        dR, dL, _dRd, _dLd, LR, LL = strains(psi, psid, w, c["two_w_h"], link_m)
         j0, n = self.j0, self.n_act
         cA = c["cA2"]
         caf = self.caf(t, idx, c)
@@ -608,17 +622,17 @@ class ChainEnsemble:
         else:
             f_act = cA * caf
         fL[..., j0:], fR[..., j0:] = f_act[..., :n], f_act[..., n:]
-        dDL_dpsi = LL / h
-        dDR_dpsi = -LR / h
+        dDL_dpsi = LL / link_m
+        dDR_dpsi = -LR / link_m
         if self.exact:
             c2, s2 = np.cos(0.5 * psi), np.sin(0.5 * psi)
-            dLR = -0.5 * w * s2 + 0.25 * h * c2
-            dLL = -0.5 * w * s2 - 0.25 * h * c2
-            GL = fL + k * dL
-            GR = fR + k * dR
-            out["dM_dpsi"] = ((k * dDL_dpsi + dfL_dD * dDL_dpsi) * LL + GL * dLL
-                              - (k * dDR_dpsi + dfR_dD * dDR_dpsi) * LR - GR * dLR)
-            out["dM_dpsid"] = c["gam"] * (LL**2 + LR**2) / h
+            dLR = -0.5 * w * s2 + 0.25 * link_m * c2
+            dLL = -0.5 * w * s2 - 0.25 * link_m * c2
+            GL = fL + k_spring * dL
+            GR = fR + k_spring * dR
+            out["dM_dpsi"] = ((k_spring * dDL_dpsi + dfL_dD * dDL_dpsi) * LL + GL * dLL
+                              - (k_spring * dDR_dpsi + dfR_dD * dDR_dpsi) * LR - GR * dLR)
+            out["dM_dpsid"] = c["gam"] * (LL**2 + LR**2) / link_m
             dM_dfL, dM_dfR = LL, -LR
         else:   # study Eq. 11 (continuum: tension_h = 0)
             th = c["tension_h"]
@@ -645,11 +659,12 @@ class ChainEnsemble:
         case's dense matrix from them (what is kept and dropped: :meth:`Chain.jac`)."""
         c = self.consts(idx)
         nq = self.nq
-        d = {k: v[:, 0] for k, v in self.joint_derivatives(t[:, None], y[:, None, :], idx).items()}
+        d = {key: v[:, 0]
+             for key, v in self.joint_derivatives(t[:, None], y[:, None, :], idx).items()}
         phi = y[:, 2:nq]
         cs, sn = np.cos(phi), np.sin(phi)
-        Mm = mass_matrix(cs, sn, {k: (v[:, 0] if isinstance(v, np.ndarray) else v)
-                                  for k, v in c.items() if k in ("Mc", "J", "M_tot", "hCtm")})
+        Mm = mass_matrix(cs, sn, {key: (v[:, 0] if isinstance(v, np.ndarray) else v)
+                                  for key, v in c.items() if key in ("Mc", "J", "M_tot", "hCtm")})
         Minv = _inv_stack(Mm)
         MD = Minv[:, :, 3:] - Minv[:, :, 2:-1]                      # M^-1 D^T, (K, nq, N-1)
         J_vv = np.zeros((y.shape[0], nq, nq))
@@ -661,7 +676,7 @@ class ChainEnsemble:
 
     def _fluid_dR_dqd(self, cs: Array, sn: Array, qd: Array, c: dict[str, Any]) -> Array:
         """d R / d qdot of the water forces (K, nq, nq): sum_i h G_i^T (dW_i/dv_i) G_i (§2)."""
-        h, N, nq = self.h, self.N, self.nq
+        link_m, N, nq = self.link_m, self.N, self.nq
         om = qd[:, 2:]
         # stacked products (K, 1, N) @ (N, N): each case its own BLAS call (no batch-mates)
         vx = qd[:, :1] - ((om * sn)[:, None, :] @ self._hCT)[:, 0]
@@ -688,10 +703,10 @@ class ChainEnsemble:
         Gy = np.zeros((K, N, nq))
         Gx[:, :, 0] = 1.0
         Gy[:, :, 1] = 1.0
-        Gx[:, :, 2:] = -0.5 * h * self.C * sn[:, None, :]
-        Gy[:, :, 2:] = 0.5 * h * self.C * cs[:, None, :]
+        Gx[:, :, 2:] = -0.5 * link_m * self.C_sum * sn[:, None, :]
+        Gy[:, :, 2:] = 0.5 * link_m * self.C_sum * cs[:, None, :]
         GxT, GyT = Gx.transpose(0, 2, 1), Gy.transpose(0, 2, 1)
-        return h * (GxT @ (Wxx[..., None] * Gx + Wxy[..., None] * Gy)
+        return link_m * (GxT @ (Wxx[..., None] * Gx + Wxy[..., None] * Gy)
                     + GyT @ (Wyx[..., None] * Gx + Wyy[..., None] * Gy))
 
 

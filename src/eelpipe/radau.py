@@ -18,6 +18,11 @@ has alone. What differs from ``scipy.integrate.Radau``:
   the step* (from the previous step's collocation polynomial) before the step is halved.
 
 The accuracy of a step is governed only by the error estimate, never by the Newton matrices.
+
+Names: ``h_step`` is the step size (h in the formulas; the chain's link length is
+``eelpipe.chain.Chain.link_m``), ``C_NODES`` the collocation nodes (the chain's summation matrix
+is ``Chain.C_sum``), ``K`` the number of cases of the solver and ``n_batch`` the number of cases
+a Newton-algebra call works on (k in shape comments and einsum subscripts).
 """
 
 from __future__ import annotations
@@ -33,7 +38,7 @@ from .chain import scatter_D  # the solver knows the chain's block structure
 Array = NDArray[np.float64]
 
 S6 = 6.0 ** 0.5
-C = np.array([(4.0 - S6) / 10.0, (4.0 + S6) / 10.0, 1.0])           # collocation nodes
+C_NODES = np.array([(4.0 - S6) / 10.0, (4.0 + S6) / 10.0, 1.0])     # collocation nodes c_i
 E = np.array([-13.0 - 7.0 * S6, -13.0 + 7.0 * S6, -1.0]) / 3.0       # embedded error formula
 A = np.array([[(88.0 - 7.0 * S6) / 360.0, (296.0 - 169.0 * S6) / 1800.0, (-2.0 + 3.0 * S6) / 225.0],
               [(296.0 + 169.0 * S6) / 1800.0, (88.0 + 7.0 * S6) / 360.0, (-2.0 - 3.0 * S6) / 225.0],
@@ -84,21 +89,21 @@ class Slots:
         self.arrays: dict[str, Any] = {}
 
     def put(self, pos: Array, values: dict[str, Any]) -> None:
-        for k, v in values.items():
+        for key, v in values.items():
             if isinstance(v, list):
-                store = self.arrays.setdefault(k, [None] * self.n)
+                store = self.arrays.setdefault(key, [None] * self.n)
                 for p_, vi in zip(pos, v, strict=True):
                     store[p_] = vi
             else:
-                store = self.arrays.get(k)
+                store = self.arrays.get(key)
                 if store is None:
                     store = np.zeros((self.n, *v.shape[1:]), dtype=v.dtype)
-                    self.arrays[k] = store
+                    self.arrays[key] = store
                 store[pos] = v
 
     def get(self, pos: Array) -> dict[str, Any]:
-        return {k: ([v[p_] for p_ in pos] if isinstance(v, list) else v[pos])
-                for k, v in self.arrays.items()}
+        return {key: ([v[p_] for p_ in pos] if isinstance(v, list) else v[pos])
+                for key, v in self.arrays.items()}
 
 
 class StageNewton:
@@ -120,7 +125,7 @@ class StageNewton:
     """
 
     def __init__(self, model: Any) -> None:
-        self.m = model
+        self.model = model
         self.nq, self.N = model.nq, model.N
         self.i_lc, self.i_en = model.i_lc, model.i_en
         self.hill = model.hill
@@ -129,7 +134,7 @@ class StageNewton:
         self.jidx = np.concatenate([model.active, model.active])
 
     def jacobian(self, t: Array, y: Array, idx: Array) -> dict[str, Array]:
-        return self.m.jacobian(t, y, idx)
+        return self.model.jacobian(t, y, idx)
 
     def _joints(self, x: Array) -> Array:
         """Sum left and right muscle values (..., 2n) onto the joints (..., N-1)."""
@@ -177,21 +182,21 @@ class StageNewton:
         return x
 
     # ---- the stage system ------------------------------------------------------------------------
-    def stage_system(self, J: dict[str, Array], h: Array, t: Array, Y: Array, idx: Array,
+    def stage_system(self, J: dict[str, Array], h_step: Array, t: Array, Y: Array, idx: Array,
                      ) -> dict[str, Any]:
         nq, N = self.nq, self.N
-        k = h.shape[0]
-        Ah = A_INV[None] / h[:, None, None]                           # (h A)^-1, (k, 3, 3)
-        d = self.m.joint_derivatives(t, Y, idx)
-        cdiag = np.zeros((k, 3, 3, N - 1))
+        n_batch = h_step.shape[0]
+        Ah = A_INV[None] / h_step[:, None, None]                      # (h A)^-1, (k, 3, 3)
+        d = self.model.joint_derivatives(t, Y, idx)
+        cdiag = np.zeros((n_batch, 3, 3, N - 1))
         i3 = np.arange(3)
         cdiag[:, i3, i3] = d["dM_dpsi"]
-        out: dict[str, Any] = {"Ah": Ah, "hA": h[:, None, None] * A[None], "MD": J["MD"],
+        out: dict[str, Any] = {"Ah": Ah, "hA": h_step[:, None, None] * A[None], "MD": J["MD"],
                                "J_vv": J["J_vv"]}
         if self.hill:
             n = self.n_act
             # per muscle m: K_m = ((hA)^-1 - diag_i(dvc/dlc at stage i))^-1
-            Km = np.broadcast_to(Ah[:, None], (k, 2 * n, 3, 3)).copy()
+            Km = np.broadcast_to(Ah[:, None], (n_batch, 2 * n, 3, 3)).copy()
             Km[:, :, i3, i3] -= d["dvc_dlc"].transpose(0, 2, 1)
             Kinv = np.linalg.inv(Km)                                  # (k, 2n, 3, 3)
             e, g = d["dMj_dlc"], d["dvc_dpsi"]                        # (k, 3, 2n)
@@ -202,21 +207,21 @@ class StageNewton:
         S = -Ah[:, :, :, None, None] * J["J_vv"][:, None, None]        # (k, 3, 3, nq, nq)
         S[:, :, :, np.arange(nq), np.arange(nq)] += (Ah @ Ah)[:, :, :, None]
         S[..., 2:] += scatter_D(J["MD"][:, None, None] * cdiag[:, :, :, None, :])
-        S = S.transpose(0, 1, 3, 2, 4).reshape(k, 3 * nq, 3 * nq)
+        S = S.transpose(0, 1, 3, 2, 4).reshape(n_batch, 3 * nq, 3 * nq)
         out["lu"] = lu_factor_each(S)
         return out
 
     def stage_solve(self, s: dict[str, Any], R: Array) -> Array:
         nq, i_lc, i_en = self.nq, self.i_lc, self.i_en
         Ah = s["Ah"]
-        k = R.shape[0]
+        n_batch = R.shape[0]
         R_q, R_v = R[:, :, :nq], R[:, :, nq:2 * nq]
         rhs = R_v + Ah @ R_q - R_q @ s["J_vv"].transpose(0, 2, 1)
         if self.hill:
             R_l = R[:, :, i_lc:i_en]
             KR = np.einsum("kmij,kjm->kim", s["K"], R_l)             # sum_j K_ij R_l,j
             rhs = rhs - self._joints(s["e"] * KR) @ s["MD"].transpose(0, 2, 1)
-        X = lu_solve_each(s["lu"], rhs.reshape(k, 3 * nq)).reshape(k, 3, nq)
+        X = lu_solve_each(s["lu"], rhs.reshape(n_batch, 3 * nq)).reshape(n_batch, 3, nq)
         dZ = np.empty_like(R)
         dZ[:, :, :nq] = X
         dZ[:, :, nq:2 * nq] = Ah @ X - R_q
@@ -245,20 +250,20 @@ class DenseNewton:
     def error_solve(self, s: dict[str, Any], r: Array) -> Array:
         return lu_solve_each(s["lu"], r)
 
-    def stage_system(self, J: dict[str, Array], h: Array, t: Array, Y: Array, idx: Array,
+    def stage_system(self, J: dict[str, Array], h_step: Array, t: Array, Y: Array, idx: Array,
                      ) -> dict[str, Any]:
         n = J["J"].shape[-1]
         M = np.stack([np.kron(A_INV / hi, np.eye(n)) - np.kron(np.eye(3), Ji)
-                      for hi, Ji in zip(h, J["J"], strict=True)])
+                      for hi, Ji in zip(h_step, J["J"], strict=True)])
         return {"lu": lu_factor_each(M)}
 
     def stage_solve(self, s: dict[str, Any], R: Array) -> Array:
-        k, _, n = R.shape
-        return lu_solve_each(s["lu"], R.reshape(k, 3 * n)).reshape(k, 3, n)
+        n_batch, _, n = R.shape
+        return lu_solve_each(s["lu"], R.reshape(n_batch, 3 * n)).reshape(n_batch, 3, n)
 
 
 def _subset(s: dict[str, Any], pos: Array) -> dict[str, Any]:
-    return {k: ([v[i] for i in pos] if isinstance(v, list) else v[pos]) for k, v in s.items()}
+    return {key: ([v[i] for i in pos] if isinstance(v, list) else v[pos]) for key, v in s.items()}
 
 
 def _predict_factor(h_abs: Array, h_abs_old: Array, err: Array, err_old: Array) -> Array:
@@ -329,7 +334,7 @@ class EnsembleRadau:
         self.new_h = np.zeros(K, dtype=bool)
         self.rejected = np.zeros(K, dtype=bool)
         self.tried_predicted = np.zeros(K, dtype=bool)
-        self.h = np.zeros(K)
+        self.h_step = np.zeros(K)
         self.t_new = np.zeros(K)
         self.Z0 = np.zeros((K, 3, n))
         self.restart(np.arange(K), self.t, self.y)
@@ -401,21 +406,21 @@ class EnsembleRadau:
 
     # ---- Newton on the collocation system Z = h A F(y + Z) ---------------------------------------
     def _newton(self, act: Array) -> tuple[Array, Array, Array, Array]:
-        k = act.size
-        h = self.h[act]
+        n_batch = act.size
+        h_step = self.h_step[act]
         y = self.y[act]
         Z = self.Z0[act].copy()
         scale = self.atol[act] + np.abs(y) * self.rtol[act, None]
-        A_h = A_INV[None] / h[:, None, None]
-        tt = self.t[act, None] + h[:, None] * C
+        A_h = A_INV[None] / h_step[:, None, None]
+        tt = self.t[act, None] + h_step[:, None] * C_NODES
         tol = self.newton_tol[act]
         Jp = self.J.get(act)
-        conv = np.zeros(k, dtype=bool)
-        n_it = np.full(k, self.newton_maxiter)
-        rate = np.full(k, np.nan)
-        dZ_old = np.full(k, np.nan)
-        live = np.arange(k)
-        systems = Slots(k)
+        conv = np.zeros(n_batch, dtype=bool)
+        n_it = np.full(n_batch, self.newton_maxiter)
+        rate = np.full(n_batch, np.nan)
+        dZ_old = np.full(n_batch, np.nan)
+        live = np.arange(n_batch)
+        systems = Slots(n_batch)
         for it in range(self.newton_maxiter):
             ids = act[live]
             Y = y[live, None, :] + Z[live]
@@ -429,7 +434,7 @@ class EnsembleRadau:
                 if live.size == 0:
                     break
             if it == 0:
-                systems.put(live, self.alg.stage_system(_subset(Jp, live), h[live], tt[live],
+                systems.put(live, self.alg.stage_system(_subset(Jp, live), h_step[live], tt[live],
                                                         Y, ids))
                 self.nlu[ids] += 1
             R = F - A_h[live] @ Z[live]
@@ -445,7 +450,7 @@ class EnsembleRadau:
                     # slow contraction: the muscles changed regime; rebuild at the iterate
                     sl = np.nonzero(slow)[0]
                     systems.put(live[sl], self.alg.stage_system(
-                        _subset(Jp, live[sl]), h[live[sl]], tt[live[sl]], Y[sl], ids[sl]))
+                        _subset(Jp, live[sl]), h_step[live[sl]], tt[live[sl]], Y[sl], ids[sl]))
                     self.nlu[ids[sl]] += 1
                     dZ[sl] = self.alg.stage_solve(systems.get(live[sl]), R[sl])
                     dZ_norm[sl] = _rms(dZ[sl] / scale[live[sl], None, :])
@@ -491,14 +496,14 @@ class EnsembleRadau:
             self._fail(nh[tiny], "step size fell below the minimum at t = {t:.6g} s")
             nh = nh[~tiny]
             t_new = np.minimum(t[nh] + self.h_abs[nh], self.t_bound[nh])
-            h = t_new - t[nh]
-            self.h_abs[nh] = h
-            self.h[nh], self.t_new[nh] = h, t_new
+            h_step = t_new - t[nh]
+            self.h_abs[nh] = h_step
+            self.h_step[nh], self.t_new[nh] = h_step, t_new
             Z0 = np.zeros((nh.size, 3, self.n))
             hs = nh[self.has_sol[nh]]
             if hs.size:
                 pos = np.nonzero(self.has_sol[nh])[0]
-                x = ((t[hs, None] + self.h[hs, None] * C) - self.sol_t_old[hs, None]) \
+                x = ((t[hs, None] + self.h_step[hs, None] * C_NODES) - self.sol_t_old[hs, None]) \
                     / self.sol_h[hs, None]                                   # (k, 3)
                 pw = np.stack([x, x * x, x * x * x], axis=1)                 # (k, 3 powers, 3)
                 Z0[pos] = (self.sol_Q[hs] @ pw).transpose(0, 2, 1) \
@@ -534,17 +539,17 @@ class EnsembleRadau:
             return cpos
         cv = act[cpos]
         Zc = Z[cpos]
-        h = self.h[cv]
+        h_step = self.h_step[cv]
         y, y_new = self.y[cv], self.y[cv] + Zc[:, -1]
-        ZE = np.einsum("ksn,s->kn", Zc, E) / h[:, None]
-        need = [i for i in cv if self.errsys[i] is None or self.err_h[i] != self.h[i]]
+        ZE = np.einsum("ksn,s->kn", Zc, E) / h_step[:, None]
+        need = [i for i in cv if self.errsys[i] is None or self.err_h[i] != self.h_step[i]]
         if need:
             need = np.array(need)
-            s = self.alg.error_system(self.J.get(need), MU_REAL / self.h[need])
+            s = self.alg.error_system(self.J.get(need), MU_REAL / self.h_step[need])
             self.nlu[need] += 1
             for j, i in enumerate(need):
                 self.errsys[i] = _subset(s, [j])
-                self.err_h[i] = self.h[i]
+                self.err_h[i] = self.h_step[i]
         s = _concat([self.errsys[i] for i in cv])
         error = self.alg.error_solve(s, self.f[cv] + ZE)
         scale = self.atol[cv] + np.maximum(np.abs(y), np.abs(y_new)) * self.rtol[cv, None]
@@ -581,7 +586,7 @@ class EnsembleRadau:
         fin = self._check_finite(f_new, ac)
         self.h_abs_old[ac], self.err_old[ac] = h_a, err_a
         self.h_abs[ac] = h_a * fac
-        self.sol_t_old[ac], self.sol_h[ac] = self.t[ac], h[ok]
+        self.sol_t_old[ac], self.sol_h[ac] = self.t[ac], h_step[ok]
         self.sol_y_old[ac] = y[ok]
         self.sol_Q[ac] = Zc[ok].transpose(0, 2, 1) @ P
         self.has_sol[ac] = True
