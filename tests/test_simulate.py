@@ -67,7 +67,7 @@ def test_case_file_is_self_describing(short_run, tmp_path):
         assert float(back.speed_BL_per_s) == pytest.approx(float(ds.speed_BL_per_s))
     finally:
         back.close()
-    assert not list(tmp_path.glob("*.tmp.nc"))
+    assert not [p for p in tmp_path.iterdir() if ".tmp" in p.name]   # hidden temporary files
 
 
 def test_rewriting_gives_identical_bytes(short_run, tmp_path):
