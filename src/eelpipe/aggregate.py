@@ -1,8 +1,9 @@
 """Aggregate the scalar metrics of many case files into tables.
 
 Reads each ``results/cases/<case-id>.nc`` (layout: ``docs/case-file.md``) with
-``xr.open_dataset(path, engine="netcdf4")`` inside a ``with`` block and keeps only the 0-d variables
-and the global attributes, so thousands of files aggregate quickly and no file stays open.
+``xr.open_dataset(path, engine="netcdf4")`` inside a ``with`` block (:func:`read_row`) and keeps
+only the 0-d variables and the global attributes, so thousands of files aggregate quickly and no
+file stays open.
 
 Outputs
 -------
@@ -21,15 +22,12 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from .io import OK_STATUSES, atomic_output  # OK_STATUSES: the statuses with metrics
 from .params import ParameterError, case_id, parse_case_id
-
-#: statuses whose metrics are meaningful (docs/case-file.md); others get NaN metrics
-VALID_STATUSES = ("ok", "not_steady")
 
 #: metrics every table has (NaN when a file lacks one), in this order
 REQUIRED_METRICS = (
@@ -53,8 +51,10 @@ PARAM_COLUMNS = {
 
 #: run information copied from the global attributes (after the metrics). The case file's
 #: ``wall_time_s`` is left out on purpose: it differs between reruns, and the tables must be
-#: byte-identical for the same config (per-case timings: the simulate rule's benchmark files,
-#: results/benchmarks/simulate/<case-id>.tsv).
+#: byte-identical for the same config. Timings: each case file's ``wall_time_s`` attribute (its
+#: share of its ensemble job's integration time) and Snakemake's per-job benchmark files,
+#: results/benchmarks/simulate/sims<NNN>.tsv for an ensemble job (rule simulate_sims<NNN>) or
+#: <case-id>.tsv for a one-case job (rule simulate).
 INFO_COLUMNS = ("status", "message", "nfev", "njev", "nlu", "n_steps", "t_end_s", "model_version")
 
 FLOAT_FORMAT = "%.10g"
@@ -88,9 +88,11 @@ def _as_float(value: Any) -> float:
         return math.nan
 
 
-def read_case(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, dict[str, str]]]:
+def read_row(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, dict[str, str]]]:
     """One table row (params, scalar metrics, run info) and the ``units``/``long_name`` of the
-    scalar variables of one case file."""
+    scalar variables of one case file (only its 0-d variables and global attributes are read;
+    :func:`eelpipe.io.read_case` loads a whole file, :func:`eelpipe.io.read_attrs` only the
+    attributes)."""
     import xarray as xr
 
     path = Path(path)
@@ -140,7 +142,7 @@ def read_case(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, d
         raise AggregateError(f"case file {path}: attribute case_id {cid!r} does not match its "
                              f"parameters (which give {expected!r})")
 
-    valid = status in VALID_STATUSES
+    valid = status in OK_STATUSES
     for name in REQUIRED_METRICS:
         row[name] = _as_float(scalars.get(name, math.nan)) if valid else math.nan
     for name in sorted(set(scalars) - set(REQUIRED_METRICS)):
@@ -179,7 +181,7 @@ def collect(paths: Iterable[str | os.PathLike[str]]):
     meta: dict[str, dict[str, str]] = {}
     seen: dict[str, str] = {}
     for p in paths:
-        row, m = read_case(p)
+        row, m = read_row(p)
         if row["case_id"] in seen:
             raise AggregateError(f"case file {p}: case {row['case_id']!r} is also in "
                                  f"{seen[row['case_id']]}")
@@ -217,23 +219,10 @@ def metric_columns(df) -> list[str]:
 
 # ---- writing ---------------------------------------------------------------------------------------
 
-def _atomic_target(path: str | os.PathLike[str]) -> tuple[Path, str]:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    return path, tmp
-
-
 def write_csv(df, path: str | os.PathLike[str]) -> None:
     """Deterministic CSV (``%.10g`` floats, ``NaN``, ``\\n`` line ends), written atomically."""
-    path, tmp = _atomic_target(path)
-    try:
+    with atomic_output(path) as tmp:
         df.to_csv(tmp, index=False, float_format=FLOAT_FORMAT, na_rep="NaN", lineterminator="\n")
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def hypercube(df, mu_Pa_s: float = 3.0e3, n_links: int = 40):
@@ -289,13 +278,8 @@ def write_nc(ds, path: str | os.PathLike[str]) -> None:
     for name, var in ds.data_vars.items():
         if var.dtype.kind == "f":
             encoding[name] = {"_FillValue": float("nan")}
-    path, tmp = _atomic_target(path)
-    try:
+    with atomic_output(path) as tmp:
         ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def optimal_stiffness(df, case_ids: Sequence[str] | None = None):

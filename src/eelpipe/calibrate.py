@@ -65,6 +65,7 @@ from typing import Any
 
 import numpy as np
 
+from .io import OK_STATUSES, atomic_output
 from .params import ModelParams
 
 # ---- targets and loss ----------------------------------------------------------------------------
@@ -85,7 +86,6 @@ BASELINE = {"E_Pa": 1.0e5, "D": 0.01, "freq_Hz": 1.0, "mu_b_Pa_s": 3.0e3, "n_lin
 # ---- the declared search -------------------------------------------------------------------------
 
 GEOMETRIES = ("swapped", "literal")
-MUSCLE_MODELS = ("caf_only", "hill")
 DUTY_GRID = (0.25, 0.36, 0.50)
 LAMBDA_GRID = (1.0, 1.15, 1.3, 1.45)
 #: sigma_ref grid per geometry (Pa). Swapped: option A (P0 = 60.86 kPa) up to just below the
@@ -291,7 +291,7 @@ def score(row: dict[str, Any], wave_def: str, use_extrap: bool) -> dict[str, Any
     extrap_ok = use_extrap and np.isfinite(row.get("U_extrap", math.nan))
     U_used = row["U_extrap"] if extrap_ok else U
     V = row["V_disp"] if wave_def == "disp" else row["V_curv"]
-    ok = row["status"] in ("ok", "not_steady")
+    ok = row["status"] in OK_STATUSES
     out = {k: row.get(k) for k in ("stage", "protocol", *CHOICE_FIELDS, "status", "U", "V_disp",
                                    "V_curv", "zeta", "k_eff_min_N_m2", "tail_amp_mm", "wall_s")}
     out.update(wave_def=wave_def, U_used=U_used, V=V, eta=eta_of(U_used, V),
@@ -388,9 +388,8 @@ def _fmt(v: Any) -> Any:
 
 
 def write_candidates(cands: list[dict[str, Any]], path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
     order = sorted(cands, key=lambda c: (c["loss"] if np.isfinite(c["loss"]) else 1e300))
-    with open(path, "w", newline="") as fh:
+    with atomic_output(path) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=CAND_COLUMNS)
         w.writeheader()
         for c in order:
@@ -415,8 +414,7 @@ def write_chosen(chosen: dict[str, Any], path: Path, extra: dict[str, Any]) -> N
                 "+ ((zeta-0.672)/0.05)^2",
         **extra,
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w") as fh:
+    with atomic_output(path) as tmp, open(tmp, "w") as fh:
         fh.write("# eelpipe calibration result (eelpipe calibrate); see docs/model-choices.md\n")
         yaml.safe_dump(doc, fh, sort_keys=False)
 
@@ -454,9 +452,8 @@ SENS_COLUMNS = ("parameter", "factor", "value", "status", "protocol", "U", "dU_r
 
 
 def write_rows(rows: list[dict[str, Any]], cols: Iterable[str], path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
     cols = list(cols)
-    with open(path, "w", newline="") as fh:
+    with atomic_output(path) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=cols)
         w.writeheader()
         for r in rows:
@@ -532,8 +529,8 @@ def reference_figure(rows: list[dict[str, Any]], path: Path, label: str = "eelpi
     ax.set_title("Baseline (E = 0.1 MPa, D = 0.01, f = 1 Hz, N = 40): model vs study", fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=150)
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, dpi=150)
     plt.close(fig)
 
 
@@ -569,7 +566,7 @@ def buckling_rows(choice: dict[str, Any], corners: Iterable[tuple[float, float, 
         ch = res.chain
         # the static bound D sigma_ref (chi_L + chi_R)/E < 4 pi w^2/h^2, at chi_L + chi_R = 1
         w = ch.w[ch.active]
-        margin = float(np.min(4 * np.pi * w**2 / ch.h**2))
+        margin = float(np.min(4 * np.pi * w**2 / ch.link_m**2))
         rows.append({"E_Pa": E, "D": D, "freq_Hz": f, "status": res.status,
                      "D_sigma_over_E": D * p.sigma_ref_effective_Pa / E, "bound_4pi_w2_h2_min": margin,
                      "t_reached_s": float(res.t[-1]) if res.t.size else 0.0,
