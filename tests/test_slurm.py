@@ -2,8 +2,19 @@
 
 The module fixture starts a one-node SLURM on this machine with ``scripts/local-slurm.sh up``
 (root needed; it installs Debian's slurm packages if they are missing) and stops it again with
-``scripts/local-slurm.sh down`` afterwards, also when the run fails. If the cluster cannot be
-started the test fails: it never skips.
+``scripts/local-slurm.sh down`` afterwards, also when the run fails.
+
+When it runs (``_gate`` below):
+
+* in CI (``CI=true``, as ``.ci/run`` sets it; CI runs as root) it always runs, and anything that
+  keeps it from running -- not root, no slurm executor plugin, apt-get failing, daemons that do not
+  start -- is a test failure, never a skip;
+* elsewhere it is skipped, with the reason in pytest's summary, when not root, when the slurm
+  executor plugin is missing, or when the Debian packages are missing and cannot be installed
+  (no apt-get, or apt-get fails). A cluster that is installed but does not start still fails.
+
+So ``python -m pytest`` without root runs everything else; ``sudo -E python -m pytest -m slurm
+-rA`` (or as root) runs this test.
 
 The smoke config is run twice, each in its own temporary copy of the workflow:
 
@@ -22,7 +33,7 @@ is checked too; ``EELPIPE_SLURM_TIMEOUT`` (seconds, default 1200) bounds each sn
 ``EELPIPE_SLURM_SRC`` points at another workflow tree (Snakefile, workflow/, config/smoke.yaml)
 for debugging the test itself.
 
-Run: ``pytest -m slurm -rA`` (as root; takes a few minutes on 2 cores).
+Run: ``python -m pytest -m slurm -rA`` (as root; takes a few minutes on 2 cores).
 """
 
 from __future__ import annotations
@@ -41,8 +52,6 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.slurm
-
 REPO = Path(__file__).resolve().parents[1]
 SCRIPT = REPO / "scripts" / "local-slurm.sh"
 SRC = Path(os.environ.get("EELPIPE_SLURM_SRC", REPO))
@@ -59,6 +68,44 @@ NEVER_STARTS = {"PartitionConfig", "PartitionNodeLimit", "PartitionTimeLimit", "
                 "ReqNodeNotAvail"}
 SUBMITTED = re.compile(r"submitted with SLURM jobid (\d+)")
 TIMINGS: dict[str, float] = {}
+#: what local-slurm.sh prints when it cannot install the packages (its die messages)
+INSTALL_FAILED = re.compile(r"apt-get (update|install .*) failed")
+
+
+def in_ci(env=os.environ) -> bool:
+    """CI's own marker: .ci/run (and CI services) set CI=true."""
+    return env.get("CI", "").strip().lower() in ("1", "true", "yes")
+
+
+def _gate(*, ci: bool, root: bool, plugin: bool) -> tuple[str, str] | None:
+    """What to do before starting the cluster: None (go on), ("skip", why) or ("fail", why)."""
+    why = []
+    if not root:
+        why.append("needs root (scripts/local-slurm.sh installs Debian's slurm packages and "
+                   "starts munged/slurmctld/slurmd); run it as root: python -m pytest -m slurm")
+    if not plugin:
+        why.append("snakemake-executor-plugin-slurm is not installed (pip install -e '.[slurm]')")
+    if not why:
+        return None
+    if ci:
+        return "fail", "CI=true, so the SLURM test must run, but it " + "; and ".join(why)
+    return "skip", "; ".join(why)
+
+
+def _unavailable(why: str) -> None:
+    """The cluster cannot be had on this machine: a skip outside CI, a failure in CI."""
+    if in_ci():
+        pytest.fail(f"CI=true, so the SLURM test must run, but: {why}")
+    pytest.skip(why)
+
+
+def _plugin_installed() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("snakemake_executor_plugin_slurm") is not None
+
+
+pytestmark = pytest.mark.slurm
 
 
 def _run(cmd, *, cwd=None, env=None, timeout=None):
@@ -137,15 +184,43 @@ def _job_env() -> dict[str, str]:
     return env
 
 
+def _packages_missing() -> list[str]:
+    want = ["slurmctld", "slurmd", "slurm-client", "munge"]
+    if ACCOUNTING:
+        want += ["slurmdbd", "mariadb-server"]
+    missing = []
+    for pkg in want:
+        try:
+            out = subprocess.run(["dpkg-query", "-W", "-f=${Status}", pkg], capture_output=True,
+                                 text=True, timeout=60, check=False).stdout
+        except (OSError, subprocess.TimeoutExpired):
+            out = ""
+        if "install ok installed" not in out:
+            missing.append(pkg)
+    return missing
+
+
 @pytest.fixture(scope="module")
 def slurm_cluster():
+    gate = _gate(ci=in_ci(), root=os.geteuid() == 0, plugin=_plugin_installed())
+    if gate is not None:
+        kind, why = gate
+        (pytest.skip if kind == "skip" else pytest.fail)(why)
     if not SCRIPT.exists():
         pytest.fail(f"{SCRIPT} is missing")
+    missing = _packages_missing()
+    if missing and not (shutil.which("apt-get") and shutil.which("dpkg-query")):
+        _unavailable(f"Debian packages {missing} are missing and there is no apt-get/dpkg to "
+                     "install them")
     up = [str(SCRIPT), "up", *(["--accounting"] if ACCOUNTING else [])]
+    proc, dt = _run(up, timeout=900)
+    TIMINGS["cluster up (s)"] = dt
+    print(proc.stdout)
+    if proc.returncode != 0 and INSTALL_FAILED.search(proc.stdout) and _packages_missing():
+        _run([str(SCRIPT), "down"], timeout=300)
+        _unavailable(f"could not install the slurm packages ({' '.join(up)} exited "
+                     f"{proc.returncode}):\n{_tail(proc.stdout, 20)}")
     try:
-        proc, dt = _run(up, timeout=900)
-        TIMINGS["cluster up (s)"] = dt
-        print(proc.stdout)
         if proc.returncode != 0:
             pytest.fail(f"local SLURM did not start ({' '.join(up)} exited "
                         f"{proc.returncode}):\n{_tail(proc.stdout)}\n{_slurm_diagnostics()}")
@@ -256,3 +331,28 @@ def test_jobs_went_through_slurm(slurm_run):
                         "-j", ",".join(jobids)], timeout=30)
         states = dict(line.split("|") for line in proc.stdout.split())
         assert states == dict.fromkeys(jobids, "COMPLETED"), states
+
+
+@pytest.mark.parametrize(("ci", "root", "plugin", "expected"), [
+    (True, True, True, None),
+    (False, True, True, None),
+    (False, False, True, "skip"),
+    (False, True, False, "skip"),
+    (True, False, True, "fail"),
+    (True, True, False, "fail"),
+])
+def test_gate_skips_only_outside_ci(ci, root, plugin, expected):
+    """Without root a contributor's `python -m pytest` skips the SLURM test with the reason;
+    in CI the same situation is a failure, never a silent skip."""
+    gate = _gate(ci=ci, root=root, plugin=plugin)
+    assert (gate and gate[0]) == expected
+    if not root:
+        assert "needs root" in gate[1]
+    if not plugin:
+        assert "snakemake-executor-plugin-slurm" in gate[1]
+
+
+@pytest.mark.parametrize(("value", "expected"), [
+    ("true", True), ("True", True), ("1", True), ("", False), ("false", False), (None, False)])
+def test_in_ci_reads_the_ci_variable(value, expected):
+    assert in_ci({} if value is None else {"CI": value}) is expected
