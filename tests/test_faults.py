@@ -90,21 +90,101 @@ def test_two_clean_runs_are_byte_identical(clean_run, tmp_path):
         assert (wf / rel).read_bytes() == (clean_run / rel).read_bytes(), rel
 
 
+#: `eelpipe simulate-cases` prints this to its log (the job's `log:`) once its arguments are
+#: parsed and the ensemble integration starts
+STARTED = "in one ensemble run"
+
+
+def _session_processes(sid: int) -> dict[int, list[str]]:
+    """pid -> argv of every live process of session ``sid`` (Linux /proc)."""
+    procs = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            if int(fields[3]) != sid or fields[0] == "Z":  # field 6 (session) of proc(5)
+                continue
+            argv = (stat.parent / "cmdline").read_bytes().split(b"\0")
+        except (OSError, ValueError, IndexError):
+            continue
+        procs[int(stat.parent.name)] = [a.decode() for a in argv if a]
+    return procs
+
+
+def _running_simulation(wf: Path, sid: int) -> dict | None:
+    """A simulate-cases process of the session that has started integrating (its log says so)
+    and still has at least one of its case files to write; None if there is none right now."""
+    for pid, argv in _session_processes(sid).items():
+        if "simulate-cases" not in argv:
+            continue
+        args = argv[argv.index("simulate-cases") + 1:]
+        cases = args[: next((i for i, a in enumerate(args) if a.startswith("-")), len(args))]
+        missing = [c for c in cases if not (wf / "results" / "cases" / f"{c}.nc").exists()]
+        try:  # the job's log: the process's stderr (the rule's `> {log} 2>&1`)
+            log = Path(os.readlink(f"/proc/{pid}/fd/2"))
+            text = log.read_text(errors="replace")
+        except OSError:
+            continue
+        if missing and log.parent == wf / "logs" / "simulate" and STARTED in text:
+            try:  # CPU seconds it has used (utime + stime, proc(5) fields 14 and 15)
+                f = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+                cpu_s = (int(f[11]) + int(f[12])) / os.sysconf("SC_CLK_TCK")
+            except (OSError, ValueError, IndexError):
+                continue
+            return {"pid": pid, "cases": cases, "missing": missing, "log": log,
+                    "log_text": text, "cpu_s": cpu_s}
+    return None
+
+
 def test_sigkill_during_simulations_then_rerun(clean_run, tmp_path):
+    """Kill Snakemake and its jobs (SIGKILL to the whole session) while a simulate job is
+    demonstrably integrating: its process is alive, its log shows the ensemble run started and
+    its case file is not written yet. The case file must then be absent (never half-written
+    under its final name), and the rerun must recompute exactly that case and give the tables of
+    an uninterrupted run."""
     wf = _copy_workflow(tmp_path / "killed")
+    cases = wf / "results" / "cases"
     proc = subprocess.Popen(_snakemake_cmd(), cwd=wf, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
-    cases = wf / "results" / "cases"
-    deadline = time.monotonic() + 300
-    # wait until simulation jobs are running (their logs exist), then kill everything at once
-    while time.monotonic() < deadline and not list((wf / "logs").rglob("*.log")):
-        time.sleep(0.2)
-    time.sleep(1.0)
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
-    # nothing half-written is ever visible under the final name
-    for nc in cases.glob("*.nc") if cases.exists() else []:
+    evidence = None
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and proc.poll() is None:
+            seen = _running_simulation(wf, proc.pid)
+            if seen:
+                # let it integrate a little, then check it is still at it, and kill at once
+                time.sleep(0.5)
+                again = _running_simulation(wf, proc.pid)
+                if again and again["pid"] == seen["pid"]:
+                    evidence = again
+                    os.killpg(proc.pid, signal.SIGKILL)
+                    t_kill = time.time()
+                    break
+            time.sleep(0.05)
+    finally:
+        if evidence is None and proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert evidence is not None, (
+        "no simulate job was caught running (alive, log started, case file missing) before "
+        f"Snakemake {'ended' if proc.returncode is not None else 'timed out'}: the test could "
+        "not interrupt a simulation")
+    deadline = time.monotonic() + 30
+    while _session_processes(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _session_processes(proc.pid), "processes of the killed run survived the SIGKILL"
+    print(f"killed while pid {evidence['pid']} ({evidence['cpu_s']:.1f} s CPU) simulated "
+          f"{evidence['cases']}; missing {evidence['missing']}; {evidence['log'].name}: "
+          f"{evidence['log_text']!r}")
+
+    # the interrupted case(s): still missing after the kill, so they really were cut off
+    interrupted = [c for c in evidence["missing"] if not (cases / f"{c}.nc").exists()]
+    assert interrupted, f"the cases {evidence['missing']} were written before the kill"
+    assert f"wrote results/cases/{interrupted[0]}.nc" not in evidence["log_text"]
+    # nothing half-written is ever visible under a final name
+    done_before = sorted(cases.glob("*.nc"))
+    for nc in done_before:
         io.read_case(nc)
+
     # Snakemake's directory lock survives a SIGKILL (by design); its own advice is --unlock
     res = _run(wf)
     if res.returncode != 0:
@@ -112,6 +192,22 @@ def test_sigkill_during_simulations_then_rerun(clean_run, tmp_path):
         assert _run(wf, "--unlock").returncode == 0
         res = _run(wf)
     assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-4000:]
+
+    # the interrupted job ran again and wrote the interrupted case(s) anew
+    chunk = evidence["log"].stem
+    assert f"rule simulate_{chunk}:" in res.stdout + res.stderr, res.stdout[-3000:]
+    rerun_log = evidence["log"].read_text(errors="replace")
+    for case in interrupted:
+        nc = cases / f"{case}.nc"
+        assert nc.stat().st_mtime > t_kill, case
+        assert f"wrote results/cases/{case}.nc" in rerun_log, rerun_log[-2000:]
+        got, ref = io.read_case(nc), io.read_case(clean_run / "results" / "cases" / nc.name)
+        assert got.attrs["status"] == ref.attrs["status"], case
+        assert float(got.speed_BL_per_s) == float(ref.speed_BL_per_s) or \
+            (np.isnan(float(got.speed_BL_per_s)) and np.isnan(float(ref.speed_BL_per_s))), case
+    # every case file is whole
+    for nc in cases.glob("*.nc"):
+        io.read_case(nc)
     for rel in ("results/tables/cases.csv", "results/figures/fig10_speed_vs_freq.csv"):
         assert (wf / rel).read_bytes() == (clean_run / rel).read_bytes(), rel
 
