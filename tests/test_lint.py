@@ -1,0 +1,145 @@
+"""`snakemake --lint` on the workflow (default and smoke config) and the conda environment of the
+jobs (workflow/envs/eelpipe.yaml). The decision behind ``conda:`` is in docs/cluster.md,
+"Software environment".
+
+Snakemake 9 prints its lints as text (``--lint json`` is accepted but, in 9.x, the CLI still
+prints text) and exits 1 when there is any. This test parses that text and fails on every lint
+that is not in ACCEPTED, each of which says why it is accepted.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+ENV_FILE = REPO / "workflow" / "envs" / "eelpipe.yaml"
+POST_DEPLOY = REPO / "workflow" / "envs" / "eelpipe.post-deploy.sh"
+
+CONDA_LINT = "Specify a conda environment or container for each rule."
+#: (snakefile name, lint title) -> why it is accepted
+ACCEPTED = {
+    # The figure rules are owned by the figure-registry work (workflow/rules/figures.smk), which
+    # is changing them concurrently; they get `conda: EELPIPE_ENV` (common.smk) there. Until
+    # then they run in Snakemake's own environment also under --sdm conda, as aggregate does.
+    ("figures.smk", CONDA_LINT): "figure rules: conda env pending in figures.smk",
+}
+
+LINTS_FOR = re.compile(r"^Lints for (?P<item>.+):\n(?P<body>(?:(?: {4}.*)?\n)*)", re.MULTILINE)
+TITLE = re.compile(r"^ {4}\* (?P<title>.+):$", re.MULTILINE)
+RULE_ITEM = re.compile(r"^rule (?P<rule>\S+) \(line \d+, (?P<file>.+)\)$")
+SNAKEFILE_ITEM = re.compile(r"^snakefile (?P<file>.+)$")
+
+
+def parse_lints(text: str) -> list[tuple[str, str, str]]:
+    """[(rule name or "", snakefile name, title)] of Snakemake's plain-text lint report."""
+    found = []
+    for block in LINTS_FOR.finditer(text if text.endswith("\n") else text + "\n"):
+        item = block["item"]
+        if m := RULE_ITEM.match(item):
+            rule, file = m["rule"], m["file"]
+        elif m := SNAKEFILE_ITEM.match(item):
+            rule, file = "", m["file"]
+        else:
+            raise AssertionError(f"unknown lint item {item!r}")
+        titles = TITLE.findall(block["body"])
+        assert titles, f"no lint title under {item!r}"
+        found += [(rule, Path(file).name, t) for t in titles]
+    return found
+
+
+def test_parse_lints_reads_snakemake_text():
+    text = (
+        "Using workflow specific profile profiles/default for setting default command line.\n"
+        "Lints for snakefile /x/workflow/rules/common.smk:\n"
+        "    * Environment variable X used but not asserted with envvars directive in line 5.:\n"
+        "      Asserting existence of environment variables with the envvars directive\n"
+        "      ensures proper error messages.\n"
+        "      Also see:\n"
+        "      https://snakemake.readthedocs.io/en/latest/snakefiles/rules.html\n"
+        "\n"
+        "Lints for rule fig03 (line 25, /x/workflow/rules/figures.smk):\n"
+        f"    * {CONDA_LINT}:\n"
+        "      This way, the used software for each specific step is documented.\n"
+        "    * No log directive defined:\n"
+        "      Without a log directive, all output will be printed\n"
+    )
+    assert parse_lints(text) == [
+        ("", "common.smk",
+         "Environment variable X used but not asserted with envvars directive in line 5."),
+        ("fig03", "figures.smk", CONDA_LINT),
+        ("fig03", "figures.smk", "No log directive defined"),
+    ]
+
+
+def _copy_workflow(dst: Path) -> Path:
+    dst.mkdir(parents=True)
+    shutil.copy2(REPO / "Snakefile", dst / "Snakefile")
+    for item in ("workflow", "config"):
+        shutil.copytree(REPO / item, dst / item, ignore=shutil.ignore_patterns("__pycache__"))
+    return dst
+
+
+@pytest.mark.parametrize("configfile", [None, "config/smoke.yaml"], ids=["default", "smoke"])
+def test_snakemake_lint_has_only_accepted_lints(tmp_path, configfile):
+    wf = _copy_workflow(tmp_path / "wf")
+    cmd = [sys.executable, "-m", "snakemake", "--lint",
+           *(["--configfile", configfile] if configfile else [])]
+    res = subprocess.run(cmd, cwd=wf, capture_output=True, text=True, timeout=300, check=False)
+    out = res.stdout + res.stderr
+    lints = parse_lints(out)
+    # exit 1 exactly when there are lints; anything else (a parse error of the workflow, ...)
+    # is a failure whatever was printed
+    assert res.returncode == (1 if lints else 0), out[-4000:]
+    if not lints:
+        assert "Congratulations" in out, out[-4000:]
+    unexpected = sorted({(r, f, t) for r, f, t in lints if (f, t) not in ACCEPTED})
+    assert not unexpected, "lints not accepted in tests/test_lint.py (rule, file, title):\n" + \
+        "\n".join(map(str, unexpected))
+
+
+def _requirement(spec: str) -> tuple[str, str]:
+    m = re.fullmatch(r"\s*([A-Za-z0-9_.-]+)\s*(.*?)\s*", spec)
+    assert m, spec
+    return m[1].lower(), m[2].replace(" ", "")
+
+
+#: PyPI name -> conda-forge name where they differ
+CONDA_NAMES = {"netcdf4": "netcdf4", "matplotlib": "matplotlib-base"}
+
+
+def test_conda_env_has_the_package_dependencies():
+    """workflow/envs/eelpipe.yaml lists pyproject's [project] dependencies with the same lower
+    bounds, plus what the post-deploy install needs (python, pip, the build backend)."""
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())
+    env = yaml.safe_load(ENV_FILE.read_text())
+    assert env["channels"][0] == "conda-forge"
+    conda = dict(_requirement(d) for d in env["dependencies"] if isinstance(d, str))
+    for dep in project["project"]["dependencies"]:
+        name, spec = _requirement(dep)
+        assert conda.get(CONDA_NAMES.get(name, name)) == spec, (dep, ENV_FILE.name)
+    assert conda["python"] == project["project"]["requires-python"]
+    assert "pip" in conda
+    backend = _requirement(project["build-system"]["requires"][0])
+    assert conda[backend[0]] == backend[1]
+    extra = set(conda) - {CONDA_NAMES.get(n, n) for n, _ in
+                          map(_requirement, project["project"]["dependencies"])}
+    assert extra == {"python", "pip", backend[0]}, extra
+
+
+def test_post_deploy_script_refuses_without_a_source_tree(tmp_path):
+    """It never installs something other than an eelpipe source tree (it is not run here for
+    real: that would install into the test's own environment)."""
+    assert subprocess.run(["bash", "-n", str(POST_DEPLOY)], check=False).returncode == 0
+    for src in ("", str(tmp_path)):
+        res = subprocess.run(["bash", str(POST_DEPLOY)], env={"PATH": "/usr/bin:/bin",
+                             "EELPIPE_SRC": src}, capture_output=True, text=True, check=False)
+        assert res.returncode == 1
+        assert "is not an eelpipe source tree" in res.stderr
