@@ -6,8 +6,9 @@
 Uses the workflow's own records of what it planned (results/figures/specs/*.json: the figures and
 the cases each one needs; results/tables/cases_manifest.txt: every simulated case) and checks:
 
-* every figure of the registry has its spec, PNG, PDF and CSV (the animation its GIF), each a
-  real file of that format; every figure CSV has a header and at least one data row;
+* every figure of the registry has its spec and the files its entry lists (PNG, PDF and CSV;
+  the animation its GIF), each a real file of that format; every figure CSV has a header and at
+  least one data row;
 * every case a spec names exists as results/cases/<case-id>.nc and is a row of cases.csv, and
   cases.csv has exactly the manifest's cases, sorted, with unique ids;
 * no case with status ok / not_steady has a NaN in the core metrics, and no case ended with a
@@ -65,14 +66,12 @@ def main(argv: list[str] | None = None) -> int:
         if not check_file(spec_rel):
             continue
         specs[name] = json.loads((root / spec_rel).read_text())
-        if name == "animation":
-            check_file("results/figures/baseline_swimming.gif")
-            continue
-        prefix = f"results/figures/{name}_{info.slug}"
-        for ext in (".png", ".pdf", ".csv"):
-            check_file(prefix + ext)
+        prefix = f"results/figures/{info.file_stem}"
+        for ext in info.outputs:
+            check_file(f"{prefix}.{ext}")
         csv_path = root / (prefix + ".csv")
-        if csv_path.is_file() and len(csv_path.read_text().splitlines()) < 2:
+        if "csv" in info.outputs and csv_path.is_file() \
+                and len(csv_path.read_text().splitlines()) < 2:
             problems.append(f"figure data has no rows: {prefix}.csv")
 
     # ---- cases and tables ------------------------------------------------------------------

@@ -1,6 +1,8 @@
-# Shared helpers of the eelpipe workflow: config validation, grid expansion, the case table and the
-# per-figure specs. Everything here runs when Snakemake parses the workflow, i.e. before any job,
-# so a bad config stops the run with a message that names the offending key.
+# Shared helpers of the eelpipe workflow: config validation, the case table and the per-figure
+# specs. Everything here runs when Snakemake parses the workflow, i.e. before any job, so a bad
+# config stops the run with a message that names the offending key. What a figure is (its grid,
+# how its cases are chosen, its files, its caption) is declared once, in eelpipe.figures.registry;
+# the grid syntax is resolved by eelpipe.figures.plans.
 #
 # Data flow: config -> grids (resolved, canonical numbers) -> one case id per unique case
 # (eelpipe.params.case_id) -> results/cases/<case_id>.nc -> results/tables/* -> results/figures/*
@@ -11,12 +13,15 @@ import math
 import os
 import shlex
 import sys
+import tempfile
 
+import yaml
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import min_version, validate
 
 import eelpipe
-from eelpipe.figures.registry import REGISTRY
+from eelpipe.figures.plans import PlanContext, PlanError
+from eelpipe.figures.registry import OUTPUT_KINDS, REGISTRY, apply_to_schema, figure_stem
 from eelpipe.params import ModelParams, ParameterError, case_id, fmt_num, parse_case_id
 
 min_version("9.11.2")
@@ -26,14 +31,22 @@ class ConfigError(WorkflowError):
     """A config value is well-typed but inconsistent (raised while the workflow is parsed)."""
 
 
-validate(config, "../schemas/config.schema.yaml")
+# The schema file with its figure names and grid blocks rebuilt from the registry (the same
+# blocks workflow/scripts/sync_config_schema.py writes into the file), so that the run always
+# checks against the figures that exist, a plugin's included (EELPIPE_FIGURE_PLUGINS).
+with open(workflow.source_path("../schemas/config.schema.yaml")) as _fh:
+    _SCHEMA = apply_to_schema(yaml.safe_load(_fh))
+with tempfile.TemporaryDirectory(prefix="eelpipe-schema-") as _tmp:
+    _schema_path = os.path.join(_tmp, "config.schema.yaml")
+    with open(_schema_path, "w") as _fh:
+        yaml.safe_dump(_SCHEMA, _fh, sort_keys=False)
+    validate(config, _schema_path)
 
 # ---- figure names --------------------------------------------------------------------------------
 
-ANIMATION = "animation"
-#: fig03 ... fig18 and the animation, from eelpipe.figures.registry
-FIGURE_NAMES = [n for n in REGISTRY if n != ANIMATION]
-KNOWN_TARGETS = FIGURE_NAMES + [ANIMATION]
+#: every figure the workflow can build (fig03 ... fig18, the animation, any plugin's), each
+#: declared once in eelpipe.figures.registry
+KNOWN_TARGETS = list(REGISTRY)
 
 SELECTED = list(config["figures"])
 for _name in SELECTED:  # the schema has the same list; this guards against a stale schema
@@ -42,59 +55,12 @@ for _name in SELECTED:  # the schema has the same list; this guards against a st
             f"config 'figures': unknown figure {_name!r}; known: {', '.join(KNOWN_TARGETS)}"
         )
 
-#: figures whose cases come from config['grids'][name]; the others use config['baseline']
-GRID_FIGURES = ("fig03", "fig10", "fig11", "fig12", "fig13", "fig14", "fig15", "fig16", "fig17",
-                "fig18")
-BASELINE_FIGURES = ("fig04", "fig06", "fig07", "fig08", "fig09", ANIMATION)
-
 for _name in SELECTED:
-    if _name in GRID_FIGURES and _name not in config["grids"]:
+    if REGISTRY[_name].grid is not None and _name not in config["grids"]:
         raise ConfigError(
             f"config 'grids.{_name}' is missing, but {_name} is selected in 'figures' "
             f"(add a grids.{_name} block or remove {_name} from 'figures')"
         )
-
-# ---- grids ---------------------------------------------------------------------------------------
-
-
-def canon(x):
-    """The number as the case id spells it (6 significant digits): 0.1 + 0.2 -> 0.3."""
-    return float(fmt_num(x))
-
-
-def _expand_range(obj, where):
-    (kind, r), = obj.items()
-    start, stop = float(r["start"]), float(r["stop"])
-    if stop < start:
-        raise ConfigError(f"config '{where}.{kind}': stop ({stop:g}) is smaller than start "
-                          f"({start:g})")
-    if kind == "log":
-        num = int(r["num"])
-        if num == 1:
-            if start != stop:
-                raise ConfigError(f"config '{where}.log': num = 1 needs start == stop")
-            return [start]
-        a, b = math.log10(start), math.log10(stop)
-        values = [10.0 ** (a + (b - a) * i / (num - 1)) for i in range(num)]
-        values[0], values[-1] = start, stop
-        return values
-    step = float(r["step"])
-    count = int(math.floor((stop - start) / step + 1e-9)) + 1
-    return [start + i * step for i in range(count)]
-
-
-def resolve_grid(value, where):
-    """A grid from the config (list of numbers and/or range objects, or one range object) as a
-    sorted list of unique canonical floats."""
-    items = value if isinstance(value, list) else [value]
-    out = set()
-    for k, item in enumerate(items):
-        if isinstance(item, dict):
-            out.update(canon(v) for v in _expand_range(item, f"{where}[{k}]"))
-        else:
-            out.add(canon(item))
-    return sorted(out)
-
 
 # ---- cases ---------------------------------------------------------------------------------------
 
@@ -112,63 +78,19 @@ except ParameterError as exc:
     raise ConfigError(f"config 'sim_overrides' / 'baseline' / 'case_defaults': {exc}") from None
 
 
-def cid(E_Pa, D, freq_Hz, fluid=True):
-    return case_id(canon(E_Pa), canon(D), canon(freq_Hz), MU_B_PA_S, N_LINKS, fluid)
-
-
-def product_ids(E_list, D_list, f_list, fluid=True):
-    return [cid(E, D, f, fluid) for E in E_list for D in D_list for f in f_list]
-
-
 def _figure_plan(name):
-    """(spec, table_cases, file_cases) of one figure; spec is what `eelpipe figure --spec` gets."""
-    spec = {"figure": name, "mu_Pa_s": MU_B_PA_S, "n_links": N_LINKS}
-    table_cases, file_cases = [], []
-    if name in BASELINE_FIGURES:
-        spec.update(E_Pa=canon(BASE["E_Pa"]), D=canon(BASE["D"]), freq_Hz=canon(BASE["freq_Hz"]),
-                    fluid=True)
-        file_cases = [cid(BASE["E_Pa"], BASE["D"], BASE["freq_Hz"])]
-    else:
-        g = config["grids"][name]
-        where = f"grids.{name}"
-        if name == "fig03":
-            spec.update(freq_Hz=resolve_grid(g["freq_Hz"], f"{where}.freq_Hz"),
-                        params=SIM_OVERRIDES)
-        elif name in ("fig10", "fig11", "fig12", "fig13"):
-            E = resolve_grid(g["E_Pa"], f"{where}.E_Pa")
-            D = resolve_grid(g["D"], f"{where}.D")
-            f = resolve_grid(g["freq_Hz"], f"{where}.freq_Hz")
-            spec.update(E_Pa=E, D=D, freq_Hz=f)
-            table_cases = product_ids(E, D, f)
-        elif name == "fig14":
-            E = resolve_grid(g["E_Pa"], f"{where}.E_Pa")
-            env = resolve_grid(g["envelope_E_Pa"], f"{where}.envelope_E_Pa")
-            D, f = canon(g["D"]), canon(g["freq_Hz"])
-            spec.update(E_Pa=E, D=D, freq_Hz=f, envelope_E_Pa=env)
-            table_cases = product_ids(E, [D], [f])
-            file_cases = product_ids(env, [D], [f])
-        elif name == "fig15":
-            f = resolve_grid(g["freq_Hz"], f"{where}.freq_Hz")
-            env = resolve_grid(g["envelope_freq_Hz"], f"{where}.envelope_freq_Hz")
-            E, D = canon(g["E_Pa"]), canon(g["D"])
-            spec.update(freq_Hz=f, E_Pa=E, D=D, envelope_freq_Hz=env)
-            table_cases = product_ids([E], [D], f)
-            file_cases = product_ids([E], [D], env)
-        elif name in ("fig16", "fig17"):
-            soft = canon(g["E_soft_Pa"])
-            E = sorted(set(resolve_grid(g["E_Pa"], f"{where}.E_Pa")) | {soft})
-            D = resolve_grid(g["D"], f"{where}.D")
-            f = resolve_grid(g["freq_Hz"], f"{where}.freq_Hz")
-            # the figure searches the best E among the table rows within E_range_Pa
-            spec.update(E_Pa=E, E_soft_Pa=soft, E_range_Pa=[E[0], E[-1]], D=D, freq_Hz=f)
-            table_cases = product_ids(E, D, f)
-        elif name == "fig18":
-            E = resolve_grid(g["E_Pa"], f"{where}.E_Pa")
-            D, f = canon(g["D"]), canon(g["freq_Hz"])
-            spec.update(E_Pa=E, D=D, freq_Hz=f, fluid=[True, False])
-            file_cases = [cid(e, D, f, fluid) for e in E for fluid in (True, False)]
-        else:  # pragma: no cover - GRID_FIGURES and this function disagree
-            raise ConfigError(f"no grid handler for {name}")
+    """(spec, table_cases, file_cases) of one figure; spec is what `eelpipe figure --spec` gets.
+    The cases come from the plan function of the figure's registry entry (eelpipe.figures.plans)."""
+    info = REGISTRY[name]
+    ctx = PlanContext(name=name, grid=None if info.grid is None else config["grids"][name],
+                      baseline=BASE, mu_b_Pa_s=MU_B_PA_S, n_links=N_LINKS,
+                      sim_overrides=SIM_OVERRIDES)
+    try:
+        plan = info.plan(ctx)
+    except PlanError as exc:
+        raise ConfigError(str(exc)) from None
+    spec = {"figure": name, "mu_Pa_s": MU_B_PA_S, "n_links": N_LINKS, **plan.spec}
+    table_cases, file_cases = list(plan.table_cases), list(plan.file_cases)
     spec["table_cases"] = table_cases
     spec["cases"] = file_cases
     spec["case_files"] = [case_path(c) for c in file_cases]
@@ -270,10 +192,6 @@ def figure_spec(name):
     return figure_plan(name)[0]
 
 
-def figure_stem(name):
-    return "baseline_swimming" if name == ANIMATION else f"{name}_{REGISTRY[name].slug}"
-
-
 def figure_prefix(name):
     return f"results/figures/{figure_stem(name)}"
 
@@ -344,26 +262,36 @@ def figure_summary(name):
     return _summary
 
 
+#: the report caption of every figure: the registry's heading and caption, rendered by Snakemake
+#: (Jinja2) with the rule's params (the caption text, the resolved grid summary)
+FIGURE_CAPTION = "../report/figure.rst"
+
+
+def figure_caption(name):
+    """The caption text of the report (reStructuredText), from the registry entry."""
+    info = REGISTRY[name]
+    return f"{info.heading}\n\n{info.caption}"
+
+
 def figure_outputs(name):
+    """The named outputs (png, pdf, csv; the animation only gif) of the rule of one figure, those
+    of the report flagged for it under the category of eelpipe.figures.registry.OUTPUT_KINDS."""
+    info = REGISTRY[name]
     prefix = figure_prefix(name)
-    labels = {"figure": name, "title": REGISTRY[name].title}
-    caption = f"../report/{name}.rst"
-    return {
-        "png": report(f"{prefix}.png", caption=caption, category="Figures",
-                      labels={**labels, "file": "png"}),
-        "pdf": f"{prefix}.pdf",
-        "csv": report(f"{prefix}.csv", caption=caption, category="Figure data",
-                      labels={**labels, "file": "csv"}),
-    }
+    outputs = {}
+    for ext in info.outputs:
+        category = OUTPUT_KINDS[ext]
+        path = f"{prefix}.{ext}"
+        if category is not None:
+            path = report(path, caption=FIGURE_CAPTION, category=category,
+                          labels={"figure": name, "title": info.title, "file": ext})
+        outputs[ext] = path
+    return outputs
 
 
 def all_targets():
-    targets = []
-    for name in SELECTED:
-        if name == ANIMATION:
-            targets.append(f"{figure_prefix(name)}.gif")
-        else:
-            targets += [f"{figure_prefix(name)}.{ext}" for ext in ("png", "pdf", "csv")]
+    targets = [f"{figure_prefix(name)}.{ext}" for name in SELECTED
+               for ext in REGISTRY[name].outputs]
     if ALL_CASES:
         targets += list(TABLES.values())
     return targets

@@ -1,5 +1,6 @@
 # `snakemake --report results/report.html` (needs pygments): the figures flagged with report(...) in
-# figures.smk, with the captions in workflow/report/, under this global description.
+# common.smk (figure_outputs), each with the caption workflow/report/figure.rst (its text from the
+# figure's entry in eelpipe.figures.registry), under this global description.
 
 
 report: "../report/workflow.rst"

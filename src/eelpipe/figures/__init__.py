@@ -1,41 +1,22 @@
-"""The study's figures: :func:`make_figure` draws one by name (see :mod:`.registry`).
+"""The study's figures: :func:`make_figure` draws one by name.
 
-Importing this package does not import matplotlib; the plotting modules are loaded on demand.
+Every figure is declared once, in :mod:`.registry` (its entry names the plotting function and
+what the figure reads and writes). Importing this package does not import matplotlib; the
+plotting modules are loaded on demand.
 """
 
 from __future__ import annotations
 
-import importlib
 import json
 import os
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from .registry import REGISTRY, FigureInfo, figure_stem
+from .registry import REGISTRY, FigureInfo, figure_info, figure_stem, plot_function, register
 
-__all__ = ["REGISTRY", "FigureInfo", "figure_stem", "load_spec", "make_figure"]
-
-#: figure name -> (module, function) drawing it
-_DISPATCH: dict[str, tuple[str, str]] = {
-    "fig03": ("muscle", "fig03"),
-    "fig04": ("baseline", "fig04"),
-    "fig06": ("baseline", "fig06"),
-    "fig07": ("baseline", "fig07"),
-    "fig08": ("baseline", "fig08"),
-    "fig09": ("baseline", "fig09"),
-    "fig10": ("sweeps", "fig10"),
-    "fig11": ("sweeps", "fig11"),
-    "fig12": ("sweeps", "fig12"),
-    "fig13": ("sweeps", "fig13"),
-    "fig14": ("sweeps", "fig14"),
-    "fig15": ("sweeps", "fig15"),
-    "fig16": ("sweeps", "fig16"),
-    "fig17": ("sweeps", "fig17"),
-    "fig18": ("fluid", "fig18"),
-    "animation": ("baseline", "animation"),
-}
-
+__all__ = ["REGISTRY", "FigureInfo", "figure_info", "figure_stem", "load_spec", "make_figure",
+           "plot_function", "register"]
 
 def load_spec(spec: str | os.PathLike[str] | Mapping[str, Any] | None,
               name: str | None = None) -> dict[str, Any]:
@@ -66,27 +47,23 @@ def make_figure(name: str, out_prefix: str | os.PathLike[str],
                 table: str | os.PathLike[str] | None = None,
                 case_files: Iterable[str | os.PathLike[str]] = (),
                 spec: str | os.PathLike[str] | Mapping[str, Any] | None = None) -> list[Path]:
-    """Draw figure ``name`` and write ``out_prefix`` + ``.png``, ``.pdf``, ``.csv`` (``.gif`` for
-    ``animation``); returns the written paths.
+    """Draw figure ``name`` and write ``out_prefix`` + each extension of its registry entry's
+    ``outputs`` (``.png``, ``.pdf``, ``.csv``; ``.gif`` only for ``animation``); returns the
+    written paths.
 
     Raises ``KeyError`` for an unknown name and
     :class:`eelpipe.figures.common.FigureInputError` (a ``ValueError``) for a missing or unusable
     input (the message names it).
     """
-    if name not in REGISTRY or name not in _DISPATCH:
-        known = [n for n in REGISTRY if n in _DISPATCH]
-        raise KeyError(f"unknown figure {name!r}; known: {', '.join(known)}")
+    info = figure_info(name)
     from .common import FigureInputError
 
-    info = REGISTRY[name]
     case_files = [Path(p) for p in case_files]
     if info.needs_table and table is None:
         raise FigureInputError(f"figure {name} needs the case table (--table cases.csv)")
     if info.needs_cases and not case_files:
         raise FigureInputError(f"figure {name} needs case files (--case-files A.nc ...)")
     spec_d = load_spec(spec, name)
-    module_name, func_name = _DISPATCH[name]
-    module = importlib.import_module(f"{__name__}.{module_name}")
-    func = getattr(module, func_name)
+    func = plot_function(name)
     return func(Path(out_prefix), table=None if table is None else Path(table),
                 case_files=case_files, spec=spec_d)
