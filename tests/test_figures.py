@@ -447,3 +447,37 @@ def test_failed_baseline_case_gives_a_figure_not_an_error(inputs: dict, tmp_path
     assert list(data.status) == ["skipped: status diverged"]
     (gif,) = make_figure("animation", tmp_path / "anim", case_files=failed)
     assert gif.suffix == ".gif" and gif.stat().st_size > 0
+
+
+def test_registry_entries_are_complete() -> None:
+    """Each entry names a plotting function that exists, files the workflow knows, a caption."""
+    from eelpipe.figures import plot_function
+    from eelpipe.figures.registry import OUTPUT_KINDS
+
+    for name, info in REGISTRY.items():
+        assert info.name == name
+        assert callable(plot_function(name)), name
+        assert info.outputs and set(info.outputs) <= set(OUTPUT_KINDS), name
+        assert info.heading and info.caption, name
+    assert figure_stem("fig10") == "fig10_speed_vs_freq"
+    assert figure_stem("animation") == "baseline_swimming"   # the workflow's file name
+    assert REGISTRY["animation"].outputs == ("gif",)
+    with pytest.raises(KeyError, match="fig18"):
+        figure_stem("fig99")
+
+
+def test_register_refuses_a_taken_or_malformed_entry() -> None:
+    import dataclasses
+
+    from eelpipe.figures import register
+
+    info = REGISTRY["fig10"]
+    with pytest.raises(ValueError, match="already registered"):
+        register(info)
+    with pytest.raises(ValueError, match="letters, digits"):
+        register(dataclasses.replace(info, name="fig-x"))
+    with pytest.raises(ValueError, match="module:function"):
+        register(dataclasses.replace(info, name="figx", plot="sweeps.fig10"))
+    with pytest.raises(ValueError, match="outputs"):
+        register(dataclasses.replace(info, name="figx", outputs=("svg",)))
+    assert "figx" not in REGISTRY
