@@ -20,7 +20,7 @@
 #
 # This full config has 1127 unique cases (`snakemake -n` prints the job count).
 
-# Figures built by the default target `all` (names: eelpipe.figures.registry, plus animation).
+# Figures built by the default target `all` (names: eelpipe.figures.registry, animation included).
 figures: [fig03, fig04, fig06, fig07, fig08, fig09, fig10, fig11, fig12, fig13, fig14, fig15,
           fig16, fig17, fig18, animation]
 
