@@ -25,12 +25,7 @@ POST_DEPLOY = REPO / "workflow" / "envs" / "eelpipe.post-deploy.sh"
 
 CONDA_LINT = "Specify a conda environment or container for each rule."
 #: (snakefile name, lint title) -> why it is accepted
-ACCEPTED = {
-    # The figure rules are owned by the figure-registry work (workflow/rules/figures.smk), which
-    # is changing them concurrently; they get `conda: EELPIPE_ENV` (common.smk) there. Until
-    # then they run in Snakemake's own environment also under --sdm conda, as aggregate does.
-    ("figures.smk", CONDA_LINT): "figure rules: conda env pending in figures.smk",
-}
+ACCEPTED: dict[tuple[str, str], str] = {}
 
 LINTS_FOR = re.compile(r"^Lints for (?P<item>.+):\n(?P<body>(?:(?: {4}.*)?\n)*)", re.MULTILINE)
 TITLE = re.compile(r"^ {4}\* (?P<title>.+):$", re.MULTILINE)

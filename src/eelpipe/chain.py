@@ -216,12 +216,6 @@ class Chain:
         self._ensemble: ChainEnsemble | None = None
 
     @property
-    def h(self) -> float:
-        """The link length (m): an alias of :attr:`link_m`, still read by
-        :func:`eelpipe.io.build_case`."""
-        return self.link_m
-
-    @property
     def structure(self) -> tuple[Any, ...]:
         """What cases must share to be integrated as one ensemble."""
         return (self.N, self.link_m, self.hill, self.fluid, self.exact, self._tension_h, self.j0,

@@ -225,7 +225,7 @@ def build_case(res: Any) -> CaseData:
                        "midline along the swimming direction, COM frame"),
         "body_y": _var(("time", "point"), by, "m", "lateral displacement of the midline, COM frame"),
         "phi": _var(("time", "link"), q[:, 2:], "rad", "link angle"),
-        "curvature": _var(("time", "joint"), psi / ch.h, "m-1", "discrete curvature psi/h"),
+        "curvature": _var(("time", "joint"), psi / ch.link_m, "m-1", "discrete curvature psi/h"),
         "active_moment": _var(("time", "joint"), Mmus, "N m", "muscle part of the joint moment"),
         "muscle_force_left": _var(("time", "joint"), fL, "N", "left muscle force f_L"),
         "muscle_force_right": _var(("time", "joint"), fR, "N", "right muscle force f_R"),
