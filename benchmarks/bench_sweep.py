@@ -9,7 +9,13 @@
     rest, to show that the speed restart gives the same numbers. With ``--from-rest-python
     PY`` these runs use another interpreter, e.g. a MODEL_VERSION 5 checkout's venv
     (``git worktree add /tmp/mv5 9200941``, ``python -m venv``, ``pip install -e .``): then (c)
-    is the previous code itself with its own defaults, side by side in the same invocation.
+    is the previous code itself with its own defaults, side by side in the same invocation;
+    ``--from-rest-src DIR`` does the same with this interpreter and ``PYTHONPATH=DIR/src``
+    (a worktree of an older commit, no venv needed);
+(d) ``long`` (``--long S``): every case from rest with no speed restart and no stop for S
+    simulated seconds (ensembles in two processes): the converged reference the fast path and
+    (c) are compared with. S = 60 leaves the slowest relaxing cases (time constants ~8 s)
+    within ~1e-3 of their limit.
 
 Prints wall time, core-seconds, cases per minute, the full config extrapolated to 2 cores, and
 per-case agreement (max |dU|/U, |d eta|, |d zeta|, status changes) of (b) against (a) and of (a)
@@ -17,6 +23,7 @@ against (c). Asserts nothing.
 
     python benchmarks/bench_sweep.py                      # 48 cases, seed 0
     python benchmarks/bench_sweep.py -n 96 --seed 1 --from-rest
+    python benchmarks/bench_sweep.py --long 60 --from-rest-src /tmp/mv5   # the issue's table
 
 BLAS is pinned to one thread per process. The machine is shared: quote ratios measured in the
 same run.
@@ -61,13 +68,16 @@ def simulate_args(cid: str) -> list[str]:
 
 
 def per_process(cases: list[str], out: Path, extra: list[str],
-                python: str = sys.executable) -> tuple[float, float]:
-    """Two workers, one ``eelpipe simulate`` process per case; (wall s, core s)."""
+                python: str = sys.executable, src: str | None = None) -> tuple[float, float]:
+    """Two workers, one ``eelpipe simulate`` process per case; (wall s, core s). ``src``: run
+    the package found there (PYTHONPATH) instead of the installed one."""
+    env = dict(os.environ, **({"PYTHONPATH": src} if src else {}))
+
     def one(cid: str) -> float:
         t0 = time.perf_counter()
         subprocess.run([python, "-m", "eelpipe.cli", "simulate", *simulate_args(cid),
                         *extra, "--quiet", "--out", str(out / f"{cid}.nc")], check=True,
-                       capture_output=True)
+                       capture_output=True, env=env)
         return time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -83,21 +93,23 @@ from threadpoolctl import threadpool_limits
 from eelpipe import io
 from eelpipe.integrate import simulate_cases
 from eelpipe.params import ModelParams, parse_case_id
-out = Path(sys.argv[1]); cases = sys.argv[2:]
+out = Path(sys.argv[1]); t_end = float(sys.argv[2]) or None; cases = sys.argv[3:]
+extra = {"speed_restarts": 0} if t_end else {}
 t0 = time.perf_counter()
 with threadpool_limits(limits=1, user_api="blas"):
-    res = simulate_cases([ModelParams(**parse_case_id(c)) for c in cases])
+    res = simulate_cases([ModelParams(**parse_case_id(c), **extra) for c in cases], t_end_s=t_end)
     for c, r in zip(cases, res):
         io.write_case(io.build_case(r), out / f"{c}.nc")
 print(time.perf_counter() - t0)
 """
 
 
-def ensemble(cases: list[str], out: Path) -> tuple[float, float]:
-    """The cases in two processes of one ensemble run each; (wall s, core s)."""
+def ensemble(cases: list[str], out: Path, t_end_s: float = 0.0) -> tuple[float, float]:
+    """The cases in two processes of one ensemble run each; (wall s, core s). ``t_end_s`` > 0:
+    from rest to that fixed end time, no speed restart (the long reference (d))."""
     halves = [cases[0::2], cases[1::2]]
     t0 = time.perf_counter()
-    procs = [subprocess.Popen([sys.executable, "-c", ENSEMBLE_SCRIPT, str(out), *h],
+    procs = [subprocess.Popen([sys.executable, "-c", ENSEMBLE_SCRIPT, str(out), str(t_end_s), *h],
                               stdout=subprocess.PIPE, text=True) for h in halves if h]
     core = 0.0
     for pr in procs:
@@ -155,6 +167,12 @@ def main() -> None:
     ap.add_argument("--from-rest-python", metavar="PY",
                     help="run (c) with this interpreter and its own defaults (e.g. a "
                     "MODEL_VERSION 5 checkout's venv)")
+    ap.add_argument("--from-rest-src", metavar="DIR",
+                    help="run (c) with this interpreter and the package in DIR/src (e.g. a "
+                    "worktree of the MODEL_VERSION 5 commit 9200941) with its own defaults")
+    ap.add_argument("--long", type=float, default=0.0, metavar="S",
+                    help="also run (d): every case S simulated seconds from rest, no restart, "
+                    "no stop (the converged reference)")
     ap.add_argument("--no-per-process", action="store_true",
                     help="skip (a) (then (b) is compared with (c))")
     args = ap.parse_args()
@@ -164,7 +182,7 @@ def main() -> None:
     n_full = len(everything)
     print(f"sample: {len(sample)} of the full config's {n_full} cases (seed {args.seed})")
     with tempfile.TemporaryDirectory() as tmp:
-        dirs = {k: Path(tmp) / k for k in ("per-process", "ensemble", "from-rest")}
+        dirs = {k: Path(tmp) / k for k in ("per-process", "ensemble", "from-rest", "long")}
         for d in dirs.values():
             d.mkdir()
         timing = {}
@@ -174,8 +192,13 @@ def main() -> None:
         if args.from_rest_python:
             timing["from-rest"] = per_process(sample, dirs["from-rest"], [],
                                               python=args.from_rest_python)
+        elif args.from_rest_src:
+            timing["from-rest"] = per_process(sample, dirs["from-rest"], [],
+                                              src=str(Path(args.from_rest_src) / "src"))
         elif args.from_rest:
             timing["from-rest"] = per_process(sample, dirs["from-rest"], FROM_REST)
+        if args.long > 0:
+            timing["long"] = ensemble(sample, dirs["long"], args.long)
         rows = {k: metrics(dirs[k], sample) for k in timing}
     print(f"{'path':<12} {'wall s':>8} {'core s':>8} {'cases/min':>10} {'full config, 2 cores':>22}"
           f" {'mean t_end s':>13}")
@@ -184,7 +207,7 @@ def main() -> None:
         print(f"{k:<12} {wall:8.1f} {core:8.1f} {60 * len(sample) / wall:10.1f} "
               f"{wall * n_full / len(sample) / 60:19.1f} min {t_end:13.2f}")
     for k, (wall, core) in timing.items():
-        if k != "ensemble":
+        if k not in ("ensemble", "long"):
             print(f"  ensemble is {wall / timing['ensemble'][0]:.2f}x faster than {k} in wall "
                   f"time ({core / timing['ensemble'][1]:.2f}x in core-seconds)")
     print("agreement:")
@@ -192,6 +215,10 @@ def main() -> None:
         agreement(rows["ensemble"], rows["per-process"], "ensemble vs per-process")
     if "from-rest" in rows:
         agreement(rows["ensemble"], rows["from-rest"], "ensemble (speed restart) vs from rest")
+    if "long" in rows:
+        agreement(rows["ensemble"], rows["long"], f"ensemble vs {args.long:g} s from rest")
+        if "from-rest" in rows:
+            agreement(rows["from-rest"], rows["long"], f"from rest vs {args.long:g} s from rest")
 
 
 if __name__ == "__main__":
