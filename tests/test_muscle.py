@@ -100,3 +100,39 @@ def test_stimulus_travels_head_to_tail():
     assert np.all(np.diff(lag) > 0)
     assert mus.stimulus(0.0, np.array([0.0]), p)[0] == 1.0
     assert mus.stimulus(0.37, np.array([0.0]), p)[0] == 0.0
+
+
+@pytest.mark.parametrize("eps", [1e-3, 1e-2])
+def test_smooth_pos_bounds_the_exact_positive_part(eps):
+    """softplus (se_smooth_mm > 0, docs/model.md §3.3): max(x, 0) <= s(x) <= max(x, 0) + eps ln 2,
+    its derivative lies in [0, 1] and is the finite difference of s (to rounding)."""
+    x = np.linspace(-0.05, 0.05, 2001)
+    s, ds = mus.smooth_pos(x, eps)
+    exact = np.maximum(x, 0.0)
+    assert np.all(s >= exact - 1e-15) and np.all(s <= exact + eps * np.log(2.0) + 1e-15)
+    assert np.all((ds >= 0.0) & (ds <= 1.0)) and 0.0 < ds[1000] < 1.0
+    np.testing.assert_allclose(np.diff(s) / np.diff(x), 0.5 * (ds[1:] + ds[:-1]), atol=1e-3)
+
+
+def test_smoothed_hill_has_its_derivatives_and_tends_to_the_exact_model():
+    """The smoothing options se_smooth_mm (SE slack) and fv_smooth_mN_mm2 (force-velocity slope
+    switch): the analytic derivatives match finite differences with both on, and the smoothed
+    model tends to the exact one as the widths go to zero."""
+    rng = np.random.default_rng(5)
+    base = ModelParams()
+    lc = base.Lm0_mm - base.ls0_mm + 0.05 * rng.standard_normal(200)
+    Lm = base.Lm0_mm * (1 + 0.03 * rng.standard_normal(200))
+    caf = rng.uniform(0, 1, 200)
+    p = base.replace(se_smooth_mm=1e-3, fv_smooth_mN_mm2=0.5)
+    h = mus.hill(Lm, lc, caf, p, derivatives=True)
+    e = 1e-8
+    dvc_dlc = (mus.hill(Lm, lc + e, caf, p)["vc"] - mus.hill(Lm, lc - e, caf, p)["vc"]) / (2 * e)
+    dP_dLm = (mus.hill(Lm + e, lc, caf, p)["P"] - mus.hill(Lm - e, lc, caf, p)["P"]) / (2 * e)
+    np.testing.assert_allclose(h["dvc_dlc"], dvc_dlc, rtol=1e-4, atol=1e-3)
+    np.testing.assert_allclose(h["dP_dLm"], dP_dLm, rtol=1e-4, atol=1e-3)
+    exact = mus.hill(Lm, lc, caf, base.replace(se_smooth_mm=0.0, fv_smooth_mN_mm2=0.0))
+    errs = []
+    for width in (1e-3, 1e-5, 1e-7):
+        q = base.replace(se_smooth_mm=width, fv_smooth_mN_mm2=500.0 * width)
+        errs.append(np.max(np.abs(mus.hill(Lm, lc, caf, q)["P"] - exact["P"])))
+    assert errs[0] > errs[1] > errs[2] and errs[2] < 1e-3 * max(errs[0], 1e-12)
