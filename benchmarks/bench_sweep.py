@@ -12,6 +12,8 @@
     is the previous code itself with its own defaults, side by side in the same invocation;
     ``--from-rest-src DIR`` does the same with this interpreter and ``PYTHONPATH=DIR/src``
     (a worktree of an older commit, no venv needed);
+(e) ``ensemble-prev`` (``--ensemble-src DIR``): (b) with the package in DIR/src (PYTHONPATH), e.g. a
+    worktree of the previous MODEL_VERSION, to compare two versions of the fast path side by side;
 (d) ``long`` (``--long S``): every case from rest with no speed restart and no stop for S
     simulated seconds (ensembles in two processes): the converged reference the fast path and
     (c) are compared with. S = 60 leaves the slowest relaxing cases (time constants ~8 s)
@@ -104,13 +106,16 @@ print(time.perf_counter() - t0)
 """
 
 
-def ensemble(cases: list[str], out: Path, t_end_s: float = 0.0) -> tuple[float, float]:
+def ensemble(cases: list[str], out: Path, t_end_s: float = 0.0,
+             src: str | None = None) -> tuple[float, float]:
     """The cases in two processes of one ensemble run each; (wall s, core s). ``t_end_s`` > 0:
-    from rest to that fixed end time, no speed restart (the long reference (d))."""
+    from rest to that fixed end time, no speed restart (the long reference (d)); ``src``: the
+    package found there (PYTHONPATH) instead of the installed one."""
+    env = dict(os.environ, **({"PYTHONPATH": src} if src else {}))
     halves = [cases[0::2], cases[1::2]]
     t0 = time.perf_counter()
     procs = [subprocess.Popen([sys.executable, "-c", ENSEMBLE_SCRIPT, str(out), str(t_end_s), *h],
-                              stdout=subprocess.PIPE, text=True) for h in halves if h]
+                              stdout=subprocess.PIPE, text=True, env=env) for h in halves if h]
     core = 0.0
     for pr in procs:
         stdout, _ = pr.communicate()
@@ -170,6 +175,9 @@ def main() -> None:
     ap.add_argument("--from-rest-src", metavar="DIR",
                     help="run (c) with this interpreter and the package in DIR/src (e.g. a "
                     "worktree of the MODEL_VERSION 5 commit 9200941) with its own defaults")
+    ap.add_argument("--ensemble-src", metavar="DIR",
+                    help="also run (e): the ensembles with the package in DIR/src (e.g. a "
+                    "worktree of the previous MODEL_VERSION)")
     ap.add_argument("--long", type=float, default=0.0, metavar="S",
                     help="also run (d): every case S simulated seconds from rest, no restart, "
                     "no stop (the converged reference)")
@@ -182,13 +190,17 @@ def main() -> None:
     n_full = len(everything)
     print(f"sample: {len(sample)} of the full config's {n_full} cases (seed {args.seed})")
     with tempfile.TemporaryDirectory() as tmp:
-        dirs = {k: Path(tmp) / k for k in ("per-process", "ensemble", "from-rest", "long")}
+        dirs = {k: Path(tmp) / k for k in ("per-process", "ensemble", "ensemble-prev",
+                                           "from-rest", "long")}
         for d in dirs.values():
             d.mkdir()
         timing = {}
         if not args.no_per_process:
             timing["per-process"] = per_process(sample, dirs["per-process"], [])
         timing["ensemble"] = ensemble(sample, dirs["ensemble"])
+        if args.ensemble_src:
+            timing["ensemble-prev"] = ensemble(sample, dirs["ensemble-prev"],
+                                               src=str(Path(args.ensemble_src) / "src"))
         if args.from_rest_python:
             timing["from-rest"] = per_process(sample, dirs["from-rest"], [],
                                               python=args.from_rest_python)
@@ -217,6 +229,9 @@ def main() -> None:
         agreement(rows["ensemble"], rows["from-rest"], "ensemble (speed restart) vs from rest")
     if "long" in rows:
         agreement(rows["ensemble"], rows["long"], f"ensemble vs {args.long:g} s from rest")
+        if "ensemble-prev" in rows:
+            agreement(rows["ensemble-prev"], rows["long"],
+                      f"ensemble-prev vs {args.long:g} s from rest")
         if "from-rest" in rows:
             agreement(rows["from-rest"], rows["long"], f"from rest vs {args.long:g} s from rest")
 
