@@ -273,6 +273,75 @@ def field_info() -> dict[str, dict[str, Any]]:
     return {f.name: {**f.metadata, "default": f.default} for f in fields(ModelParams)}
 
 
+#: parameters that vary from case to case (the case id's axes, :data:`CASE_KEYS`), listed as
+#: ``per case`` in :func:`parameter_table` unless a value common to every case is given
+PER_CASE = "per case"
+
+#: columns of :func:`parameter_table`
+PARAMETER_COLUMNS = ("name", "value", "unit", "source", "description")
+
+
+def format_value(value: Any) -> str:
+    """A parameter value as table text: ``true``/``false``, ints, floats in full (``repr``)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def parameter_table(overrides: dict[str, Any] | None = None,
+                    common: dict[str, Any] | None = None, *,
+                    override_source: str = "override",
+                    common_source: str = "common to every case") -> list[dict[str, str]]:
+    """Every parameter a simulation uses: one row per :class:`ModelParams` field (its order),
+    keys :data:`PARAMETER_COLUMNS`, after two rows with ``MODEL_VERSION`` and the eelpipe
+    version.
+
+    ``overrides`` (e.g. the workflow config's ``sim_overrides``) and ``common`` (case axes shared
+    by every case, e.g. ``mu_b_Pa_s``, ``n_links``) replace the defaults; their rows name
+    ``override_source`` / ``common_source``, the others ``default``, the case axes that are in
+    neither ``per case`` (their values are the case ids'). Raises :class:`ParameterError` on an
+    unknown name or an invalid value (the values are validated as :class:`ModelParams`)."""
+    from . import MODEL_VERSION, __version__
+
+    overrides, common = dict(overrides or {}), dict(common or {})
+    ModelParams().replace(**overrides, **common)  # validates names and values
+    rows = [
+        {"name": "MODEL_VERSION", "value": str(MODEL_VERSION), "unit": "", "source": "eelpipe",
+         "description": "model version (eelpipe.MODEL_VERSION; bumped when a change alters "
+                        "simulated numbers)"},
+        {"name": "eelpipe_version", "value": str(__version__), "unit": "", "source": "eelpipe",
+         "description": "version of the eelpipe package"},
+    ]
+    for name, info in field_info().items():
+        if name in overrides:
+            value, source = format_value(overrides[name]), override_source
+        elif name in common:
+            value, source = format_value(common[name]), common_source
+        elif name in CASE_KEYS:
+            value, source = PER_CASE, "case id"
+        else:
+            value, source = format_value(info["default"]), "default"
+        doc = info["doc"]
+        if info.get("choices"):
+            doc += f" [{' | '.join(info['choices'])}]"
+        rows.append({"name": name, "value": value, "unit": info["unit"], "source": source,
+                     "description": doc})
+    return rows
+
+
+def write_parameter_table(path: Any, rows: list[dict[str, str]]) -> None:
+    """Write :func:`parameter_table` rows as CSV (atomically, deterministic)."""
+    import csv
+
+    from .io import atomic_output
+
+    with atomic_output(path) as tmp:
+        with open(tmp, "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=PARAMETER_COLUMNS, lineterminator="\n")
+            writer.writeheader()
+            writer.writerows(rows)
+
+
 def coerce(name: str, text: str) -> Any:
     """Convert a command-line string ``text`` to the type of parameter ``name``."""
     info = field_info()

@@ -10,7 +10,7 @@ rule aggregate:
     output:
         csv=TABLES["csv"],
         nc=TABLES["nc"],
-        optimal=TABLES["optimal"],
+        optimal=report_table(TABLES["optimal"], "optimal_stiffness.rst", "optimal stiffness"),
         manifest="results/tables/cases_manifest.txt",
         optimal_ids="results/tables/optimal_stiffness_cases.txt",
     log:

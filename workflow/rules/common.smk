@@ -315,11 +315,63 @@ def figure_outputs(name):
     return outputs
 
 
+# ---- the HTML report's tables (workflow/rules/report.smk) -----------------------------------------
+
+#: what the report shows besides the figures: the status counts per figure (rule figure_outcomes)
+#: and every parameter of the simulations (rule model_parameters); the optimal-stiffness table is
+#: the aggregate rule's
+REPORT_TABLES = {
+    "outcomes": "results/tables/figure_outcomes.csv",
+    "parameters": "results/tables/model_parameters.csv",
+}
+
+#: report category of the tables (the figures': eelpipe.figures.registry.OUTPUT_KINDS)
+TABLE_CATEGORY = "Tables"
+
+
+def report_table(path, caption, table):
+    """``path`` flagged for the report under TABLE_CATEGORY with the caption
+    workflow/report/<caption> (which also renders the CSV as a table)."""
+    return report(path, caption=f"../report/{caption}", category=TABLE_CATEGORY,
+                  labels={"table": table, "file": os.path.basename(path)})
+
+
+#: case axes common to every case (config case_defaults), for the parameter table
+CASE_DEFAULTS = {"mu_b_Pa_s": MU_B_PA_S, "n_links": N_LINKS}
+
+def write_figure_outcomes(specs, table, out_csv, log_path):
+    """Rule figure_outcomes: eelpipe.outcomes.figure_outcomes, and a line in the log."""
+    from eelpipe.outcomes import figure_outcomes
+
+    rows = figure_outcomes(specs, table, out_csv)
+    write_lines(log_path, [f"wrote {out_csv}: {len(rows) - 1} figure(s)"])
+
+
+def write_model_parameters(out_csv, params, log_path):
+    """Rule model_parameters: eelpipe.params.parameter_table (defaults, params.overrides =
+    config sim_overrides, params.common = case_defaults) to CSV, and a line in the log."""
+    from eelpipe.params import parameter_table, write_parameter_table
+
+    rows = parameter_table(params.overrides, params.common, override_source="config sim_overrides",
+                           common_source="config case_defaults")
+    write_parameter_table(out_csv, rows)
+    write_lines(log_path, [f"wrote {out_csv}: MODEL_VERSION {params.model_version}, eelpipe "
+                           f"{params.version}, {len(rows) - 2} parameters"])
+
+
+# The report's global description (workflow/report/workflow.rst, a Jinja2 template) sees only
+# `snakemake.config`, so the versions it shows are put there, after validation, under a key the
+# schema refuses in a config file (additionalProperties: false): it cannot come from a user.
+config["_eelpipe"] = {"model_version": str(eelpipe.MODEL_VERSION),
+                      "version": str(eelpipe.__version__)}
+
+
 def all_targets():
     targets = [f"{figure_prefix(name)}.{ext}" for name in SELECTED
                for ext in REGISTRY[name].outputs]
     if ALL_CASES:
-        targets += list(TABLES.values())
+        targets += list(TABLES.values()) + [REPORT_TABLES["outcomes"]]
+    targets.append(REPORT_TABLES["parameters"])
     return targets
 
 
