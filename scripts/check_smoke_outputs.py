@@ -15,7 +15,10 @@ the cases each one needs; results/tables/cases_manifest.txt: every simulated cas
   status listed in --fail-status (default: timeout, solver_failed); other statuses (diverged,
   buckled) are reported;
 * cases.nc opens with dims (E_Pa, D, freq_Hz) and optimal_stiffness.csv has one row per
-  (freq_Hz, D) of the fig16/fig17 grid with its best E inside the grid.
+  (freq_Hz, D) of the fig16/fig17 grid with its best E inside the grid;
+* the report's tables: figure_outcomes.csv has one row per spec (and ``all``) whose counts add
+  up to the spec's cases, model_parameters.csv one row per ModelParams field after the
+  current MODEL_VERSION.
 
 Exit 0 when everything holds, 1 with one line per problem otherwise.
 """
@@ -130,6 +133,30 @@ def main(argv: list[str] | None = None) -> int:
                     if math.isfinite(E) and not any(math.isclose(E, g, rel_tol=1e-9)
                                                     for g in grid_E):
                         problems.append(f"optimal_stiffness.csv: best E {E} not in the grid")
+
+    # ---- the report's tables ---------------------------------------------------------------
+    if check_file("results/tables/figure_outcomes.csv"):
+        out = pd.read_csv(root / "results/tables/figure_outcomes.csv", keep_default_na=False)
+        figs = list(out["figure"])
+        if sorted(figs[:-1]) != sorted(specs) or figs[-1:] != ["all"]:
+            problems.append(f"figure_outcomes.csv: figures {figs} != the specs' and 'all'")
+        for r in out.itertuples():
+            if r.ok + r.buckled + r.not_steady + r.other != r.cases:
+                problems.append(f"figure_outcomes.csv: {r.figure}: counts do not add up")
+            if r.figure in specs and r.cases != len(set(specs[r.figure].get("table_cases", [])
+                                                         + specs[r.figure].get("cases", []))):
+                problems.append(f"figure_outcomes.csv: {r.figure}: {r.cases} cases != its spec's")
+    if check_file("results/tables/model_parameters.csv"):
+        from eelpipe import MODEL_VERSION
+        from eelpipe.params import field_names
+
+        par = pd.read_csv(root / "results/tables/model_parameters.csv", dtype=str,
+                          keep_default_na=False)
+        if list(par["name"]) != ["MODEL_VERSION", "eelpipe_version", *field_names()]:
+            problems.append("model_parameters.csv: not one row per ModelParams field")
+        elif par["value"].iloc[0] != str(MODEL_VERSION):
+            problems.append(f"model_parameters.csv: MODEL_VERSION {par['value'].iloc[0]} != "
+                            f"{MODEL_VERSION}")
 
     for p in problems:
         print(f"PROBLEM: {p}", file=sys.stderr)

@@ -54,3 +54,46 @@ def test_case_id_round_trip_and_canonical():
     assert fmt_num(1e5) == "100000"
     with pytest.raises(ParameterError, match="malformed"):
         parse_case_id("E1_D2")
+
+
+def test_parameter_table_lists_every_parameter_with_its_source(tmp_path):
+    import csv
+
+    import eelpipe
+    from eelpipe.params import field_names, parameter_table, write_parameter_table
+
+    rows = parameter_table({"t_max_s": 3.0, "min_cycles": 2}, {"mu_b_Pa_s": 3000.0,
+                           "n_links": 40}, override_source="sim_overrides",
+                           common_source="case_defaults")
+    assert [r["name"] for r in rows] == ["MODEL_VERSION", "eelpipe_version", *field_names()]
+    assert rows[0]["value"] == eelpipe.MODEL_VERSION and rows[1]["value"] == eelpipe.__version__
+    by = {r["name"]: r for r in rows}
+    assert (by["t_max_s"]["value"], by["t_max_s"]["source"], by["t_max_s"]["unit"]) == \
+        ("3.0", "sim_overrides", "s")
+    assert (by["n_links"]["value"], by["n_links"]["source"]) == ("40", "case_defaults")
+    assert (by["E_Pa"]["value"], by["fluid"]["value"]) == ("per case", "per case")
+    assert (by["rtol"]["value"], by["rtol"]["source"]) == ("0.001", "default")
+    assert by["psi_fold_rad"]["value"] == repr(ModelParams().psi_fold_rad)  # full precision
+    assert "[radau | reference]" in by["solver"]["description"]
+    with pytest.raises(ParameterError, match="t_max"):
+        parameter_table({"t_max": 3.0})
+    with pytest.raises(ParameterError, match="t_max_s"):
+        parameter_table({"t_max_s": -1.0})
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    write_parameter_table(a, rows)
+    write_parameter_table(b, parameter_table({"min_cycles": 2, "t_max_s": 3.0}, {
+        "n_links": 40, "mu_b_Pa_s": 3000.0}, override_source="sim_overrides",
+        common_source="case_defaults"))
+    assert a.read_bytes() == b.read_bytes()            # deterministic, whatever the dict order
+    with open(a, newline="") as fh:
+        assert list(csv.DictReader(fh)) == rows
+
+
+def test_params_command_writes_the_table(tmp_path, capsys):
+    from eelpipe.cli import main
+
+    out = tmp_path / "p.csv"
+    assert main(["params", "--set", "t_max_s=3", "--csv", str(out)]) == 0
+    assert "t_max_s,3.0,s,--set," in out.read_text()
+    assert main(["params", "--set", "t_max=3"]) == 2
+    assert "t_max" in capsys.readouterr().err

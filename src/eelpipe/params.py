@@ -335,11 +335,10 @@ def write_parameter_table(path: Any, rows: list[dict[str, str]]) -> None:
 
     from .io import atomic_output
 
-    with atomic_output(path) as tmp:
-        with open(tmp, "w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=PARAMETER_COLUMNS, lineterminator="\n")
-            writer.writeheader()
-            writer.writerows(rows)
+    with atomic_output(path) as tmp, open(tmp, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=PARAMETER_COLUMNS, lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(rows)
 
 
 def coerce(name: str, text: str) -> Any:
