@@ -1,7 +1,48 @@
-"""Shared test settings: BLAS single-threaded (small matrices), Agg backend."""
+"""Shared test settings: BLAS single-threaded (small matrices), Agg backend; the smoke study,
+run once per session for the tests that need its results (marked ``workflow``)."""
 
 import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _snakemake(cwd: Path, *args: str, timeout: float) -> subprocess.CompletedProcess:
+    """``python -m snakemake`` with the default workflow profile (as in test_workflow_config)."""
+    return subprocess.run([sys.executable, "-m", "snakemake", "--workflow-profile",
+                           "workflow/profiles/default", *args], cwd=cwd, capture_output=True,
+                          text=True, timeout=timeout, check=False)
+
+
+@pytest.fixture(scope="session")
+def smoke_run(tmp_path_factory) -> Path:
+    """A scratch copy of the workflow (Snakefile, workflow/, config/, scripts/) in which the
+    smoke study (config/smoke.yaml) has run to the end: built once per session, shared by the
+    tests that read its results (don't change its outputs). A few minutes on 2 cores."""
+    wf = tmp_path_factory.mktemp("smoke")
+    shutil.copy2(REPO / "Snakefile", wf / "Snakefile")
+    for item in ("workflow", "config", "scripts"):
+        shutil.copytree(REPO / item, wf / item, ignore=shutil.ignore_patterns("__pycache__"))
+    res = _snakemake(wf, "--configfile", "config/smoke.yaml", timeout=3600)
+    if res.returncode != 0:
+        pytest.fail("the smoke workflow failed:\n" + res.stdout[-5000:] + res.stderr[-5000:])
+    return wf
+
+
+@pytest.fixture(scope="session")
+def smoke_report(smoke_run) -> Path:
+    """results/report.html of :func:`smoke_run` (``snakemake --report``)."""
+    res = _snakemake(smoke_run, "--report", "results/report.html", "--configfile",
+                     "config/smoke.yaml", timeout=600)
+    if res.returncode != 0:
+        pytest.fail("snakemake --report failed:\n" + res.stdout[-3000:] + res.stderr[-3000:])
+    return smoke_run / "results" / "report.html"

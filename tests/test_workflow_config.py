@@ -375,13 +375,11 @@ def test_figure_specs_resolve_grids(wf):
 
 @pytest.mark.workflow
 @pytest.mark.slow
-def test_smoke_workflow_end_to_end(wf):
-    """The smoke study for real (a few minutes on 2 cores): every rule and figure, then the
-    output check, an up-to-date dry run, a deterministic re-aggregation and the HTML report."""
-    shutil.copytree(REPO / "scripts", wf / "scripts")
-    res = snakemake(wf, "--configfile", "config/smoke.yaml", timeout=3600)
-    assert res.returncode == 0, res.stdout[-5000:] + res.stderr[-5000:]
-
+def test_smoke_workflow_end_to_end(smoke_run, smoke_report):
+    """The smoke study for real (the session's smoke_run fixture, a few minutes on 2 cores):
+    every rule and figure, then the output check, an up-to-date dry run, a deterministic
+    re-aggregation and the HTML report (smoke_report; tests/test_report_browser.py opens it)."""
+    wf = smoke_run
     check = subprocess.run([sys.executable, "scripts/check_smoke_outputs.py"], cwd=wf,
                            capture_output=True, text=True, check=False)
     assert check.returncode == 0, check.stdout + check.stderr
@@ -399,16 +397,17 @@ def test_smoke_workflow_end_to_end(wf):
                              check=False)
         assert out.returncode == 0, f"{result} moved against {gold.name}:\n{out.stdout}{out.stderr}"
 
-    table = wf / "results" / "tables" / "cases.csv"
-    before = table.read_bytes()
-    res = snakemake(wf, "results/tables/cases.csv", "--forcerun", "aggregate",
-                    "--allowed-rules", "aggregate", "--configfile", "config/smoke.yaml")
+    tables = [wf / "results" / "tables" / name for name in ("cases.csv", "figure_outcomes.csv",
+                                                            "model_parameters.csv")]
+    before = [t.read_bytes() for t in tables]
+    res = snakemake(wf, "results/tables/cases.csv", "results/tables/figure_outcomes.csv",
+                    "results/tables/model_parameters.csv", "--forcerun", "aggregate",
+                    "figure_outcomes", "model_parameters", "--allowed-rules", "aggregate",
+                    "figure_outcomes", "model_parameters", "--configfile", "config/smoke.yaml")
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
-    assert table.read_bytes() == before
+    assert [t.read_bytes() for t in tables] == before   # deterministic
 
-    res = snakemake(wf, "--report", "results/report.html", "--configfile", "config/smoke.yaml")
-    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
-    assert (wf / "results" / "report.html").stat().st_size > 10_000
+    assert smoke_report.stat().st_size > 10_000
 
 
 # ---- a figure added with one registry entry and one plotting function -------------------------------
