@@ -47,6 +47,8 @@ PROBE = r"""
     out.landing = view().innerText;
     out.landing_tables = tables(view());
     for (const cat of Object.keys(categories)) {
+      app.setView({navbarMode: "menu"});   // back to the menu first, as a reader clicks
+      await wait(200);
       app.showCategory(cat);
       await wait(200);
       out.categories[cat] = view().innerText;
@@ -56,7 +58,7 @@ PROBE = r"""
       if (res.mime_type.startsWith("image/")) {
         app.setView({content: "img", contentPath: res.data_uri, resultPath: path});
         await wait(300);
-        const img = view().querySelector("img");
+        const img = Array.from(document.images).find((i) => i.src === res.data_uri);
         out.images[path] = img && img.complete ? [img.naturalWidth, img.naturalHeight] : [0, 0];
       }
       app.showResultInfo(path);
@@ -116,8 +118,9 @@ def _table_with(tables: list, *header: str) -> list[list[str]]:
     return found[0]
 
 
-def test_report_shows_figures_tables_and_model_version(smoke_report, tmp_path):
-    exe = chromium()
+def test_report_shows_figures_tables_and_model_version(tmp_path, request):
+    exe = chromium()                                   # skip before building the smoke study
+    smoke_report = request.getfixturevalue("smoke_report")
     wf = smoke_report.parent.parent
     out = render(exe, smoke_report, tmp_path)
     config = yaml.safe_load((wf / "config" / "config.yaml").read_text())

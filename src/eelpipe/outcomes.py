@@ -33,7 +33,7 @@ COUNTED = ("ok", "buckled", "not_steady")
 MISSING = "missing"
 
 #: columns of the table
-COLUMNS = ("figure", "title", "cases", *COUNTED, "other", "other_statuses")
+COLUMNS = ("figure", "cases", *COUNTED, "other", "other_statuses", "title")
 
 #: the ``figure`` value of the last row (the unique cases of all figures)
 TOTAL = "all"
@@ -69,9 +69,10 @@ def _row(figure: str, title: str, ids: Sequence[str],
          statuses: Mapping[str, Mapping[str, str]]) -> dict[str, Any]:
     n = count(ids, statuses)
     others = {k: v for k, v in n.items() if k not in COUNTED}
-    return {"figure": figure, "title": title, "cases": len(set(ids)),
-            **{s: n.get(s, 0) for s in COUNTED}, "other": sum(others.values()),
-            "other_statuses": "; ".join(f"{k} {v}" for k, v in sorted(others.items()))}
+    return {"figure": figure, "cases": len(set(ids)), **{s: n.get(s, 0) for s in COUNTED},
+            "other": sum(others.values()),
+            "other_statuses": "; ".join(f"{k} {v}" for k, v in sorted(others.items())),
+            "title": title}
 
 
 def _title(name: str) -> str:

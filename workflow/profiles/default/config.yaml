@@ -20,3 +20,5 @@ show-failed-logs: true
 # A diverged simulation exits 0 (its status is in the file), so a failing job is a real error:
 # stop at the first one.
 keep-going: false
+# `snakemake --report`: the stylesheet added to the report (wide tables scroll; see the file).
+report-stylesheet: workflow/report/style.css
