@@ -339,6 +339,7 @@ def report_table(path, caption, table):
 #: case axes common to every case (config case_defaults), for the parameter table
 CASE_DEFAULTS = {"mu_b_Pa_s": MU_B_PA_S, "n_links": N_LINKS}
 
+
 def write_figure_outcomes(specs, table, out_csv, log_path):
     """Rule figure_outcomes: eelpipe.outcomes.figure_outcomes, and a line in the log."""
     from eelpipe.outcomes import figure_outcomes
