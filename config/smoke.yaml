@@ -22,7 +22,8 @@ case_defaults:
 # 22 cases in 6 ensemble jobs (the full config: 64), so the jobs integrate several cases each.
 sim_jobs: 6
 
-# Short runs: steady-state test after 2 s / 2 cycles, stop at 3 s, metrics over the last cycle.
+# Short runs: steady-state test after 2 s / 2 cycles, stop at 3 s, metrics over the last
+# max(avg_cycles, m) cycles, m = ceil(f x 1 s): one cycle at 1 Hz, two at 2 Hz.
 sim_overrides:
   t_min_s: 2.0
   t_max_s: 3.0
