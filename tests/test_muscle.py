@@ -65,18 +65,25 @@ def test_table_is_c1_in_time():
     assert np.max(np.abs(np.diff(ders, axis=0))) < 2.0e3 * dt
 
 
-def test_hill_derivatives_match_finite_differences():
-    p = ModelParams()
-    rng = np.random.default_rng(3)
-    lc = p.Lm0_mm - p.ls0_mm + 0.05 * rng.standard_normal(50)
-    Lm = p.Lm0_mm * (1 + 0.03 * rng.standard_normal(50))
-    caf = rng.uniform(0, 1, 50)
+def _hill_states(p, rng, n):
+    """n random (L_m, l_c, CaF) about the rest lengths of ``p``."""
+    lc = p.Lm0_mm - p.ls0_mm + 0.05 * rng.standard_normal(n)
+    Lm = p.Lm0_mm * (1 + 0.03 * rng.standard_normal(n))
+    return Lm, lc, rng.uniform(0, 1, n)
+
+
+def _assert_hill_derivatives_match_finite_differences(p, Lm, lc, caf, e):
     h = mus.hill(Lm, lc, caf, p, derivatives=True)
-    e = 1e-7
     dvc_dlc = (mus.hill(Lm, lc + e, caf, p)["vc"] - mus.hill(Lm, lc - e, caf, p)["vc"]) / (2 * e)
     dP_dLm = (mus.hill(Lm + e, lc, caf, p)["P"] - mus.hill(Lm - e, lc, caf, p)["P"]) / (2 * e)
     np.testing.assert_allclose(h["dvc_dlc"], dvc_dlc, rtol=1e-4, atol=1e-3)
     np.testing.assert_allclose(h["dP_dLm"], dP_dLm, rtol=1e-4, atol=1e-3)
+
+
+def test_hill_derivatives_match_finite_differences():
+    p = ModelParams()
+    Lm, lc, caf = _hill_states(p, np.random.default_rng(3), 50)
+    _assert_hill_derivatives_match_finite_differences(p, Lm, lc, caf, e=1e-7)
 
 
 def test_ce_velocity_branches():
@@ -118,18 +125,10 @@ def test_smoothed_hill_has_its_derivatives_and_tends_to_the_exact_model():
     """The smoothing options se_smooth_mm (SE slack) and fv_smooth_mN_mm2 (force-velocity slope
     switch): the analytic derivatives match finite differences with both on, and the smoothed
     model tends to the exact one as the widths go to zero."""
-    rng = np.random.default_rng(5)
     base = ModelParams()
-    lc = base.Lm0_mm - base.ls0_mm + 0.05 * rng.standard_normal(200)
-    Lm = base.Lm0_mm * (1 + 0.03 * rng.standard_normal(200))
-    caf = rng.uniform(0, 1, 200)
+    Lm, lc, caf = _hill_states(base, np.random.default_rng(5), 200)
     p = base.replace(se_smooth_mm=1e-3, fv_smooth_mN_mm2=0.5)
-    h = mus.hill(Lm, lc, caf, p, derivatives=True)
-    e = 1e-8
-    dvc_dlc = (mus.hill(Lm, lc + e, caf, p)["vc"] - mus.hill(Lm, lc - e, caf, p)["vc"]) / (2 * e)
-    dP_dLm = (mus.hill(Lm + e, lc, caf, p)["P"] - mus.hill(Lm - e, lc, caf, p)["P"]) / (2 * e)
-    np.testing.assert_allclose(h["dvc_dlc"], dvc_dlc, rtol=1e-4, atol=1e-3)
-    np.testing.assert_allclose(h["dP_dLm"], dP_dLm, rtol=1e-4, atol=1e-3)
+    _assert_hill_derivatives_match_finite_differences(p, Lm, lc, caf, e=1e-8)
     exact = mus.hill(Lm, lc, caf, base.replace(se_smooth_mm=0.0, fv_smooth_mN_mm2=0.0))
     errs = []
     for width in (1e-3, 1e-5, 1e-7):

@@ -9,11 +9,11 @@ go in separate ensembles. A case's numbers do not depend on which cases share it
 
 Each case is sampled every ``dt_out_s`` through the solver's dense output; its cycle-mean
 centre-of-mass speed is taken at the end of every activation cycle. After 3m cycles
-(m = ceil(``steady_span_s`` f)) the forward speed is extrapolated and the body's velocity set to
-it (``speed_restarts``, docs/model.md §4.3), and the run stops when the cycle speed changes by
-less than ``steady_tol`` over m cycles (after ``t_min_s``, ``min_cycles`` and a whole
-analysis window of max(``avg_cycles``, m) cycles since the last applied restart), or at
-``t_max_s``.
+(m = ceil(``steady_span_s`` f)) the forward speed may be extrapolated and the body's velocity set
+to it (``speed_restarts``, docs/model.md §4.3), and the run stops when the remaining change of
+the cycle speed predicted from its last three span points (:func:`remaining_speed_change`) is
+below ``steady_tol`` (after ``t_min_s``, ``min_cycles`` and a whole analysis window of
+max(``avg_cycles``, m) cycles since the last applied restart), or at ``t_max_s``.
 
 The muscle stimulus is discontinuous, but only the calcium kinetics see it; they are integrated
 exactly beforehand (:class:`eelpipe.muscle.CalciumTable`), so the mechanical right-hand side is
@@ -198,14 +198,9 @@ class _CaseRun:
     def _steady(self, k: int, tk: float) -> bool:
         """The steady criterion at the end of cycle k (docs/model.md §4.3): the remaining change
         of the cycle speed predicted from the last three span points U(k-2m), U(k-m), U(k)
-        (m = ceil(steady_span_s f) cycles) is below steady_tol (relative).
-
-        With d1 = U(k-m) - U(k-2m), d2 = U(k) - U(k-m): a monotone approach (d1 d2 > 0) has
-        the span ratio r = d2/d1 (capped at 0.95) and the geometric remainder
-        |d2| r/(1-r); the prediction is |d2| max(1, r/(1-r)), and |d2| alone when the approach
-        is not monotone (noise about a converged value). The three points lie after the last
-        applied speed restart and a whole analysis window (max(avg_cycles, m) cycles) fits
-        since it; t >= t_min_s and k >= min_cycles."""
+        (m = ceil(steady_span_s f) cycles; :func:`remaining_speed_change`) is below steady_tol.
+        The three points lie after the last applied speed restart and a whole analysis window
+        (max(avg_cycles, m) cycles) fits since it; t >= t_min_s and k >= min_cycles."""
         p, m = self.p, self.m_span
         if k < max(p.min_cycles, 2, self.k_ref + p.analysis_cycles, self.k_ref + 1 + 2 * m) \
                 or tk < p.t_min_s - 1e-12:
