@@ -141,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
         if sorted(figs[:-1]) != sorted(specs) or figs[-1:] != ["all"]:
             problems.append(f"figure_outcomes.csv: figures {figs} != the specs' and 'all'")
         for r in out.itertuples():
-            if r.ok + r.buckled + r.not_steady + r.other != r.cases:
+            if r.ok + r.stationary + r.buckled + r.not_steady + r.other != r.cases:
                 problems.append(f"figure_outcomes.csv: {r.figure}: counts do not add up")
             if r.figure in specs and r.cases != len(set(specs[r.figure].get("table_cases", [])
                                                          + specs[r.figure].get("cases", []))):

@@ -42,3 +42,28 @@ def test_mean_speed_and_body_frame():
     bx, by = body_frame(px, py, np.array([0.0]), np.array([0.0]), np.array([1.0, 0.0]))
     np.testing.assert_allclose(bx, [[0.0, 1.0]])
     np.testing.assert_allclose(by, [[0.0, 0.0]])
+
+
+def test_remove_body_line_takes_out_rigid_yaw_and_heave_only():
+    """cod_frame = body_line (model §7 A23): a rigid rotation and translation of every snapshot
+    is removed exactly; a travelling wave keeps its travelling index (within the small change
+    of removing its own best-fit line)."""
+    from eelpipe import cod
+    from eelpipe.metrics import remove_body_line
+
+    L, f = 0.2, 1.0
+    s = np.linspace(0, L, 41)
+    t = np.arange(0, 2 / f, 2e-3)
+    X = np.repeat(s[:, None], t.size, axis=1)
+    heave = 0.01 * np.sin(2 * np.pi * f * t)
+    yaw = 0.1 * np.cos(2 * np.pi * f * t)
+    rigid = heave[None, :] + yaw[None, :] * (X - 0.4 * L)
+    np.testing.assert_allclose(remove_body_line(X, rigid), 0.0, atol=1e-15)
+    A = 0.01 * (0.2 + (s / L) ** 2)
+    wave = A[:, None] * np.sin(2 * np.pi * (s[:, None] / (0.8 * L) - f * t[None, :]))
+    zeta_wave, _ = cod.travelling_index(wave)
+    zeta_sum, _ = cod.travelling_index(wave + rigid)
+    zeta_line, _ = cod.travelling_index(remove_body_line(X, wave + rigid))
+    zeta_line_wave, _ = cod.travelling_index(remove_body_line(X, wave))
+    assert zeta_line == pytest.approx(zeta_line_wave, abs=1e-9)   # the rigid part is gone
+    assert abs(zeta_sum - zeta_wave) > 0.05                       # it mattered in the COM frame

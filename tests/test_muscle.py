@@ -135,3 +135,25 @@ def test_smoothed_hill_has_its_derivatives_and_tends_to_the_exact_model():
         q = base.replace(se_smooth_mm=width, fv_smooth_mN_mm2=500.0 * width)
         errs.append(np.max(np.abs(mus.hill(Lm, lc, caf, q)["P"] - exact["P"])))
     assert errs[0] > errs[1] > errs[2] and errs[2] < 1e-3 * max(errs[0], 1e-12)
+
+
+def test_duty_scaling_duration_keeps_the_pulse_length_up_to_half_a_cycle():
+    """duty_scaling = duration (model §3.1): the pulse lasts duty / duty_ref_freq_Hz seconds
+    until it would exceed half a cycle; 'fraction' keeps the fraction."""
+    frac = ModelParams(duty=0.36, freq_Hz=3.0)
+    assert frac.stimulus_duty == 0.36
+    for f, want in [(0.5, 0.18), (1.0, 0.36), (1.25, 0.45), (2.0, 0.5), (5.0, 0.5)]:
+        p = ModelParams(duty=0.36, duty_scaling="duration", freq_Hz=f)
+        assert p.stimulus_duty == pytest.approx(want)
+        # the stimulus and the calcium table see it: on just before duty, off just after
+        T = 1.0 / f
+        assert mus.stimulus(0.999 * want * T, np.array([0.0]), p)[0] == 1.0
+        assert mus.stimulus(1.001 * want * T, np.array([0.0]), p)[0] == 0.0
+    # a longer pulse at 3 Hz raises the isometric CaF peak over the fixed fraction's
+    _, caf_frac = mus.isometric_caf_cycle(3.0, frac)
+    _, caf_dur = mus.isometric_caf_cycle(3.0, ModelParams(duty_scaling="duration"))
+    assert caf_dur.max() > caf_frac.max() + 0.02
+    # at the reference frequency both readings are the same model
+    _, a = mus.isometric_caf_cycle(1.0, frac)
+    _, b = mus.isometric_caf_cycle(1.0, ModelParams(duty_scaling="duration"))
+    np.testing.assert_array_equal(a, b)

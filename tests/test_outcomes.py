@@ -38,8 +38,8 @@ def test_counts_per_figure_and_over_unique_cases(tmp_path):
     by = {r["figure"]: r for r in rows}
     assert [r["figure"] for r in rows] == ["fig10", "fig18", "fig03", outcomes.TOTAL]
     assert by["fig10"] | {"title": ""} == {
-        "figure": "fig10", "title": "", "cases": 3, "ok": 1, "buckled": 1, "not_steady": 1,
-        "other": 0, "other_statuses": ""}
+        "figure": "fig10", "title": "", "cases": 3, "ok": 1, "stationary": 0, "buckled": 1,
+        "not_steady": 1, "other": 0, "other_statuses": ""}
     assert by["fig10"]["title"] == "Speed vs frequency, panels E"     # from the registry
     # a case the table lacks is 'missing'; other statuses are named
     assert (by["fig18"]["cases"], by["fig18"]["ok"], by["fig18"]["other"],

@@ -240,3 +240,19 @@ def test_simulate_cases_refuses_a_case_axis_in_set_and_a_non_canonical_id(tmp_pa
     res = subprocess.run([*run, "E1e5_D0.01_f2_mu3000_N40_water", "--out-dir", str(tmp_path)],
                          capture_output=True, text=True, check=False)
     assert res.returncode == 2 and "E100000_D0.01_f2_mu3000_N40_water" in res.stderr
+
+
+def test_a_body_that_does_not_swim_ends_stationary_with_its_metrics():
+    """The steady test's absolute floor (steady_floor_BL_per_s, docs/model.md §4.3): without
+    muscle drive the body does not move, and the run ends 'stationary' after three span
+    points, with metrics (speed ~ 0), instead of running to t_max_s as 'not_steady'."""
+    p = ModelParams(D=0.0, t_max_s=20.0)
+    res = simulate_case(p)
+    assert res.status == "stationary", res.message
+    assert "does not swim" in res.message
+    assert res.t_cycle[-1] == pytest.approx(3.0)
+    m = io.scalar_metrics(io.build_case(res))
+    assert abs(m["speed_BL_per_s"]) < 1e-3
+    # the floor off: the same run cannot be declared steady by the relative test
+    res0 = simulate_case(p.replace(steady_floor_BL_per_s=0.0, t_max_s=4.0))
+    assert res0.status != "stationary"

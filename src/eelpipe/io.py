@@ -37,10 +37,11 @@ if TYPE_CHECKING:
 # (~0.4 s), which readers of case files (``eelpipe metrics``, figures) do not need.
 
 FULL_RECORD_DT_S = 0.01
-#: the statuses whose case files carry metrics (docs/case-file.md): every other status
+#: the statuses whose case files carry metrics (docs/case-file.md; ``stationary``: the body does
+#: not swim, below ModelParams.steady_floor_BL_per_s): every other status
 #: (diverged, buckled, timeout, solver_failed) has NaN metrics. The one definition: tables,
 #: figures, calibration and the CLI import it from here.
-OK_STATUSES = ("ok", "not_steady")
+OK_STATUSES = ("ok", "not_steady", "stationary")
 
 
 #: plot-only time series stored in single precision (everything the metrics use stays float64)

@@ -140,6 +140,19 @@ def nan_metrics() -> dict[str, float]:
     return {k: float("nan") for k in METRIC_UNITS}
 
 
+def remove_body_line(X: Array, Y: Array) -> Array:
+    """Y minus each snapshot's least-squares straight line y = a + b x (model §7 A23).
+
+    ``X``, ``Y``: (points, samples) midline coordinates (m); returns the residual, same shape.
+    """
+    xm = X.mean(axis=0, keepdims=True)
+    ym = Y.mean(axis=0, keepdims=True)
+    dx = X - xm
+    slope = (dx * (Y - ym)).sum(axis=0, keepdims=True) / np.maximum(
+        (dx * dx).sum(axis=0, keepdims=True), 1e-300)
+    return Y - ym - slope * dx
+
+
 def case_metrics(ds: Any) -> dict[str, float]:
     """All scalar metrics from a case Dataset (analysis-window time series, docs/case-file.md)."""
     L = float(ds.attrs["param_length_m"])
@@ -160,7 +173,10 @@ def case_metrics(ds: Any) -> dict[str, float]:
     # the V of eta (model §4.4, §7 A16): the case's wave_speed_definition (older files: displacement)
     curv = ds.attrs.get("param_wave_speed_definition", "displacement") == "curvature"
     V = V_curv if curv else V_disp
-    zeta, energy = cod.travelling_index(Yw[1:])   # head tip excluded (§5 step 1)
+    Ycod = Yw
+    if ds.attrs.get("param_cod_frame", "com") == "body_line":   # model §7 A23
+        Ycod = remove_body_line(ds["body_x"].values[:-1].T.astype(float), Yw)
+    zeta, energy = cod.travelling_index(Ycod[1:])   # head tip excluded (§5 step 1)
     vx, vy = ds["com_vx"].values, ds["com_vy"].values
     v_fwd = vx * e[0] + vy * e[1]
     v_lat = -vx * e[1] + vy * e[0]

@@ -30,7 +30,7 @@ def stimulus_phase_lag(s_joint_m: Array, p: ModelParams) -> Array:
 def stimulus(t_s: float | Array, lag_cycles: Array, p: ModelParams) -> Array:
     """Binary stimulus u = [frac(f t - lag) < duty] (§3.1); add 0.5 to ``lag`` for the right side."""
     phase = p.freq_Hz * np.asarray(t_s) - lag_cycles
-    return (np.mod(phase, 1.0) < p.duty).astype(float)
+    return (np.mod(phase, 1.0) < p.stimulus_duty).astype(float)
 
 
 # ---- §3.2 calcium kinetics ------------------------------------------------------------------------
@@ -113,7 +113,7 @@ class CalciumTable:
     def __init__(self, lag_cycles: Array, p: ModelParams, n_per_cycle: int = 2000,
                  max_transient_cycles: int = 40, tol: float = 1e-10) -> None:
         lag = np.asarray(lag_cycles, dtype=float)
-        f, duty = p.freq_Hz, p.duty
+        f, duty = p.freq_Hz, p.stimulus_duty
         T = 1.0 / f
         self.f, self.n_per_cycle = f, n_per_cycle
         theta = np.mod(-lag, 1.0)                     # stimulus phase at t = 0
@@ -202,7 +202,7 @@ class CalciumTable:
 
 
 #: ModelParams fields a CalciumTable depends on (besides the phase lags)
-CALCIUM_FIELDS = ("freq_Hz", "duty", "ca_C", "ca_S", "k1_per_s", "k2_per_s", "k3_per_s",
+CALCIUM_FIELDS = ("freq_Hz", "stimulus_duty", "ca_C", "ca_S", "k1_per_s", "k2_per_s", "k3_per_s",
                   "k4_per_s")
 _TABLES: dict[tuple[object, ...], CalciumTable] = {}
 

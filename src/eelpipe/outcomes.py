@@ -1,4 +1,5 @@
-"""How each figure's cases ended: how many swam (``ok``), folded (``buckled``), did not settle
+"""How each figure's cases ended: how many swam (``ok``), did not swim (``stationary``: cycle
+speeds below the steady test's absolute floor), folded (``buckled``), did not settle
 (``not_steady``) and anything else.
 
 The cases of a figure are those its spec names (``results/figures/specs/<fig>.json``: the
@@ -27,7 +28,7 @@ from typing import Any
 from .io import atomic_output
 
 #: the statuses counted in their own column; every other status goes to ``other``
-COUNTED = ("ok", "buckled", "not_steady")
+COUNTED = ("ok", "stationary", "buckled", "not_steady")
 
 #: status of a case that a figure names but cases.csv has no row for
 MISSING = "missing"

@@ -75,8 +75,17 @@ class ModelParams:
     lambda_act_L: float = _p(1.0, "L", "activation wavelength in body lengths (model §3.1). "
                              "Calibration round 2 (docs/model-choices.md §5): 1.0 L, the lower "
                              "end of the searched range", minimum=0.0, exclusive_min=True)
-    duty: float = _p(0.36, "1", "stimulus duty cycle delta (model §3.1)", minimum=0.0,
+    duty: float = _p(0.36, "1", "stimulus duty cycle delta (model §3.1); with duty_scaling = "
+                     "'duration' the duty at duty_ref_freq_Hz", minimum=0.0,
                      maximum=1.0, exclusive_min=True)
+    duty_scaling: str = _p("fraction", "", "how the stimulus pulse scales with f (model §3.1, "
+                           "an open choice): 'fraction' = the pulse is the fraction duty of "
+                           "every cycle; 'duration' = the pulse keeps its duration "
+                           "duty / duty_ref_freq_Hz, capped at half a cycle (left and right "
+                           "never on together): duty(f) = min(duty f / duty_ref_freq_Hz, 0.5)",
+                           choices=("fraction", "duration"))
+    duty_ref_freq_Hz: float = _p(1.0, "Hz", "frequency at which duty_scaling = 'duration' has "
+                                 "the duty cycle duty", minimum=0.0, exclusive_min=True)
     s_active_L: float = _p(0.1, "L", "muscles start here; the head before it is passive",
                            minimum=0.0, maximum=1.0)
     s_active_end_L: float = _p(0.95, "L", "muscles act up to here; the tail tip beyond is "
@@ -140,6 +149,12 @@ class ModelParams:
                                     "always stored. A metric choice, not dynamics. Calibration "
                                     "round 2 (docs/model-choices.md §5): 'curvature'",
                                     choices=("displacement", "curvature"))
+    cod_frame: str = _p("com", "", "frame of the midline that the COD analyses for the "
+                        "travelling index (model §5, §7 A23): 'com' = lateral displacement in "
+                        "the centre-of-mass frame aligned with the mean heading (rigid yaw and "
+                        "heave kept); 'body_line' = each snapshot's least-squares straight "
+                        "line removed (rigid yaw and heave excluded). A metric choice, not "
+                        "dynamics", choices=("com", "body_line"))
 
     # --- numerics -------------------------------------------------------------------------------
     solver: str = _p("radau", "", "integrator: 'radau' (eelpipe's ensemble Radau IIA stepper "
@@ -166,6 +181,12 @@ class ModelParams:
                            "speed, predicted from its last three points steady_span_s apart, is "
                            "below this (relative; docs/model.md §4.3)", minimum=0.0,
                            exclusive_min=True)
+    steady_floor_BL_per_s: float = _p(0.01, "BL s-1", "absolute floor of the steady test: when "
+                                      "the three cycle speeds of the steady criterion are all "
+                                      "below it, the run ends with status 'stationary' (the "
+                                      "body does not swim: a dry body's integration drift "
+                                      "reaches 0.008 BL/s; docs/model.md §4.3); 0 = off",
+                                      minimum=0.0)
     steady_span_s: float = _p(1.0, "s", "time span between the points of the steady criterion "
                               "and of the speed restart: m = ceil(steady_span_s f) cycles (one "
                               "cycle at f <= 1 Hz, five at 5 Hz)", minimum=0.0,
@@ -255,6 +276,14 @@ class ModelParams:
     def analysis_cycles(self) -> int:
         """Whole cycles of the analysis window the metrics average: max(avg_cycles, m)."""
         return max(self.avg_cycles, self.span_cycles)
+
+    @property
+    def stimulus_duty(self) -> float:
+        """The duty cycle of the stimulus at this f (model §3.1): ``duty``, or with
+        ``duty_scaling = 'duration'`` min(duty f / duty_ref_freq_Hz, 0.5)."""
+        if self.duty_scaling == "duration":
+            return min(self.duty * self.freq_Hz / self.duty_ref_freq_Hz, 0.5)
+        return self.duty
 
     @property
     def sigma_ref_effective_Pa(self) -> float:

@@ -7,6 +7,11 @@ confirmation, and the final candidate with the converging muscled span) and writ
 (the cache) to ``--out-dir``, plus ``reference_check.csv`` / ``reference_check.png`` (the package
 defaults against B1-B5) to the tables / figures folders.
 
+``--round 3`` runs calibration round 3 of :mod:`eelpipe.calibrate_round3` (the reading of D and
+the open choices of how the muscle follows a fast stimulus, scored on the study's claims on a
+declared subset of Fig. 12, steady runs) and writes ``candidates_round3.csv``,
+``chosen_round3.yaml`` and ``runs_round3.csv`` (the cache) to ``--out-dir``.
+
 ``--round 1`` reruns round 1 (:mod:`eelpipe.calibrate`, baseline only, on the model it searched:
 MODEL_VERSION 4) and writes ``candidates.csv``, ``chosen.yaml``, ``sensitivity.csv``,
 ``buckling.csv``, ``runs.csv`` and its own ``reference_check_round1.csv`` / ``.png`` to
@@ -39,10 +44,12 @@ def add_parser(sub: Any) -> None:
                    help="tiny search (2 candidates, 2 s runs, no Hill / sensitivity / buckling)")
     p.add_argument("--skip-extras", action="store_true",
                    help="only the search (no sensitivity, reference check, buckling)")
-    p.add_argument("--round", type=int, choices=(1, 2), default=2, dest="round_",
-                   help="2 = round-2 search (moment form, D scaling, C_D, C_T; baseline plus "
-                        "the sweep probes; the package defaults; default); 1 = round-1 search "
-                        "(baseline only, MODEL_VERSION 4)")
+    p.add_argument("--round", type=int, choices=(1, 2, 3), default=2, dest="round_",
+                   help="3 = round-3 search (meaning of D and how the muscle follows a fast "
+                        "stimulus, scored on the study's claims B1-B5 and S1-S4 on a Fig. 12 "
+                        "subset; MODEL_VERSION 8); 2 = round-2 search (moment form, D scaling, "
+                        "C_D, C_T; baseline plus the sweep probes; default); 1 = round-1 "
+                        "search (baseline only, MODEL_VERSION 4)")
     p.add_argument("--workers", type=int, default=2,
                    help="parallel simulations for --round 2 (default 2)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
@@ -68,6 +75,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"  {msg}  (wall {time.perf_counter() - t0:.0f} s)", file=sys.stderr,
                   flush=True)
 
+    if args.round_ == 3:
+        return run_round3(args, out, log, t0)
     if args.round_ == 2:
         return run_round2(args, out, tables, figs, log, t0)
     with threadpool_limits(limits=1, user_api="blas"):
@@ -165,4 +174,37 @@ def run_round2(args: argparse.Namespace, out: Path, tables: Path, figs: Path, lo
           f"{len(res['survivors'])} probe survivors; chosen "
           f"{r2._short(chosen) if chosen else 'none'}; wrote {out}/candidates_round2.csv",
           file=sys.stderr)
+    return 0
+
+
+def run_round3(args: argparse.Namespace, out: Path, log: Any, t0: float) -> int:
+    """``--round 3``: candidates_round3.csv (every candidate in both COD frames, best first) and
+    chosen_round3.yaml."""
+    import yaml
+
+    from .. import calibrate as cal
+    from .. import calibrate_round3 as r3
+    from ..io import atomic_output
+
+    res = r3.search(out, workers=args.workers, log=log, quick=args.quick)
+    cal.write_rows(res["scored"], r3.SCORE_ORDER, out / "candidates_round3.csv")
+    chosen = res["chosen"]
+    doc: dict[str, Any] = {"round": 3, "quick": bool(args.quick),
+                           "n_simulations_cached": res["n_simulations"],
+                           "simulation_core_s_cached_runs": round(res["simulation_core_s"], 1),
+                           "wall_time_s": round(time.perf_counter() - t0, 1)}
+    if chosen is not None:
+        import json
+
+        doc["chosen"] = {"candidate": chosen["candidate"],
+                         "changes": json.loads(chosen["changes"]),
+                         "cod_frame": chosen["cod_frame"], "loss": float(chosen["loss"]),
+                         "claims": {c: chosen[c] for c in r3.SCORED_CLAIMS}}
+    with atomic_output(out / "chosen_round3.yaml") as tmp, open(tmp, "w") as fh:
+        fh.write("# eelpipe calibrate --round 3 (docs/model-choices.md §8)\n")
+        yaml.safe_dump(doc, fh, sort_keys=False)
+    print(f"eelpipe calibrate --round 3: {len(res['scored'])} scored rows; chosen "
+          f"{chosen['candidate'] if chosen else 'none'} (loss "
+          f"{chosen['loss'] if chosen else float('nan'):.3g}); wrote "
+          f"{out}/candidates_round3.csv", file=sys.stderr)
     return 0

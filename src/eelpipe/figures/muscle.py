@@ -46,12 +46,13 @@ def fig03(out_prefix: Path, *, table: Path | None = None, case_files: Sequence[P
             phase = np.asarray(phase, dtype=float)
             caf = np.asarray(caf, dtype=float)
             t = phase / f
-            stim = (np.mod(phase, 1.0) < params.duty).astype(float)
+            duty = params.replace(freq_Hz=f).stimulus_duty    # model §3.1 (duty_scaling)
+            stim = (np.mod(phase, 1.0) < duty).astype(float)
             color = f"C{k % 8}"
             ax.plot(t, caf, color=color, label=f"f = {f:g} Hz")
             # stimulus bar: one thin band per frequency, below zero
             y0 = -0.06 * (k + 1)
-            ax.plot([0.0, params.duty / f], [y0, y0], color=color, lw=3.0,
+            ax.plot([0.0, duty / f], [y0, y0], color=color, lw=3.0,
                     solid_capstyle="butt")
             frames.append(pd.DataFrame({"freq_Hz": f, "time_s": t, "phase_cycles": phase,
                                         "stimulus": stim, "caf_normalised_force": caf}))
@@ -59,7 +60,9 @@ def fig03(out_prefix: Path, *, table: Path | None = None, case_files: Sequence[P
         ax.set_ylim(-0.06 * (n_f + 1), None)
         ax.set_xlabel("time in the cycle (s)")
         ax.set_ylabel("normalised muscle force CaF (–)")
-        ax.set_title(REGISTRY["fig03"].title + f" (bars: stimulus, duty {params.duty:g})")
+        duty_label = (f"duty {params.duty:g}" if params.duty_scaling == "fraction" else
+                      f"pulse {params.duty / params.duty_ref_freq_Hz:g} s, duty <= 0.5")
+        ax.set_title(REGISTRY["fig03"].title + f" (bars: stimulus, {duty_label})")
         if freqs:
             ax.legend(loc="upper right")
         else:
