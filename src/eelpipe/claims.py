@@ -400,8 +400,8 @@ def _per_panel_trend_test(panel: str, panels: Sequence[float], along: str, by: S
         else:
             verdict = NO_DATA
         fracs = [o.value for _, o in outcomes if math.isfinite(o.value)]
-        text = " | ".join(f"{_axis_label(panel, p)}: {o.verdict}, {o.measured}"
-                          for p, o in outcomes)
+        text = " ".join(f"[{_axis_label(panel, p)} {o.verdict}: {o.measured}]"
+                        for p, o in outcomes)
         return Outcome(verdict, min(fracs) if fracs else math.nan, text)
 
     return test
