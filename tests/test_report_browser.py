@@ -138,6 +138,10 @@ def test_report_shows_figures_tables_and_model_version(tmp_path, request):
         expected = list(csv.reader(fh))
     assert counts == expected                      # every row and cell, as rendered
     assert [r[0] for r in counts[1:]] == [*figures, "all"]
+    claims_shown = _table_with(out["landing_tables"], "id", "verdict", "measured")
+    with open(wf / "results" / "tables" / "claims.csv", newline="") as fh:
+        expected = list(csv.reader(fh))
+    assert claims_shown == expected                # the claims, on the first page
     optimal = _table_with(out["landing_tables"], "freq_Hz", "D", "E_best_speed_Pa",
                           "E_best_efficiency_Pa")
     with open(wf / "results" / "tables" / "optimal_stiffness.csv", newline="") as fh:
@@ -159,7 +163,8 @@ def test_report_shows_figures_tables_and_model_version(tmp_path, request):
         assert name in cats[category] and info.title in cats[category], (name, cats[category])
 
     # the tables are results of their own, each caption rendering its table
-    for label in ("status counts per figure", "optimal stiffness", "model parameters"):
+    for label in ("study claims", "status counts per figure", "optimal stiffness",
+                  "model parameters"):
         assert label in cats["Tables"], cats["Tables"]
     params = out["captions"]["results/tables/model_parameters.csv"]
     rows = _table_with(params["tables"], "name", "value", "unit", "source", "description")

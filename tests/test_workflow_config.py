@@ -280,7 +280,7 @@ def test_full_config_dry_run_counts_unique_cases(wf):
     # dealt into at most sim_jobs (64) ensemble jobs
     assert "simulate" not in counts and simulate_jobs(counts) <= 64
     assert 1000 <= n_expected <= 1500
-    assert counts["aggregate"] == 1 and counts["all"] == 1
+    assert counts["aggregate"] == 1 and counts["all"] == 1 and counts["claims"] == 1
     for name in TARGETS:
         assert counts[name] == 1, name
     assert counts["figure_spec"] == len(TARGETS)
@@ -298,7 +298,7 @@ def test_smoke_config_dry_run_runs_every_rule(wf):
     cases = simulated_cases(out)
     assert len(cases) == len(set(cases)) == len(expected_cases(config)) <= 30
     assert 1 < simulate_jobs(counts) <= config["sim_jobs"] < len(cases)
-    assert {"aggregate", "all", "figure_spec", *TARGETS} <= set(counts)
+    assert {"aggregate", "all", "figure_spec", "claims", *TARGETS} <= set(counts)
     assert f"{len(cases)} unique cases" in SMOKE_TEXT
 
 
@@ -398,12 +398,13 @@ def test_smoke_workflow_end_to_end(smoke_run, smoke_report):
         assert out.returncode == 0, f"{result} moved against {gold.name}:\n{out.stdout}{out.stderr}"
 
     tables = [wf / "results" / "tables" / name for name in ("cases.csv", "figure_outcomes.csv",
-                                                            "model_parameters.csv")]
+                                                            "model_parameters.csv", "claims.csv")]
     before = [t.read_bytes() for t in tables]
     res = snakemake(wf, "results/tables/cases.csv", "results/tables/figure_outcomes.csv",
-                    "results/tables/model_parameters.csv", "--forcerun", "aggregate",
-                    "figure_outcomes", "model_parameters", "--allowed-rules", "aggregate",
-                    "figure_outcomes", "model_parameters", "--configfile", "config/smoke.yaml")
+                    "results/tables/model_parameters.csv", "results/tables/claims.csv",
+                    "--forcerun", "aggregate", "figure_outcomes", "model_parameters", "claims",
+                    "--allowed-rules", "aggregate", "figure_outcomes", "model_parameters",
+                    "claims", "--configfile", "config/smoke.yaml")
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     assert [t.read_bytes() for t in tables] == before   # deterministic
 

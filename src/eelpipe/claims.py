@@ -580,7 +580,7 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("B3", "Baseline: the speed with N = 100 links differs from N = 40 by less than 0.1 %.",
           "baseline", _BASELINE_CASES + ", and the same case with N = 100",
           lambda t: baseline_rows(t, (STUDY_N_LINKS, REFINED_N_LINKS)), _links_test,
-          f"|U(100) - U(40)| / U(40) < {LINK_CONVERGENCE_REL:g}"),
+          f"abs(U(100) - U(40)) / U(40) < {LINK_CONVERGENCE_REL:g}"),
     Claim("B4-V", "Baseline: the body-wave speed V is 1.05 BL/s.", "baseline", _BASELINE_CASES,
           baseline_rows, _near_test("wave_speed_BL_per_s", "BL/s", 1.05, rel_tol=0.05),
           "1.05 BL/s +-5 %"),

@@ -317,10 +317,11 @@ def figure_outputs(name):
 
 # ---- the HTML report's tables (workflow/rules/report.smk) -----------------------------------------
 
-#: what the report shows besides the figures: the status counts per figure (rule figure_outcomes)
-#: and every parameter of the simulations (rule model_parameters); the optimal-stiffness table is
-#: the aggregate rule's
+#: what the report shows besides the figures: the study's claims checked on the case table (rule
+#: claims), the status counts per figure (rule figure_outcomes) and every parameter of the
+#: simulations (rule model_parameters); the optimal-stiffness table is the aggregate rule's
 REPORT_TABLES = {
+    "claims": "results/tables/claims.csv",
     "outcomes": "results/tables/figure_outcomes.csv",
     "parameters": "results/tables/model_parameters.csv",
 }
@@ -348,6 +349,24 @@ def write_figure_outcomes(specs, table, out_csv, log_path):
     write_lines(log_path, [f"wrote {out_csv}: {len(rows) - 1} figure(s)"])
 
 
+def claims_fingerprint():
+    """The claims of eelpipe.claims.CLAIMS (id and target), a param of the claims rule, so that
+    a new or changed claim rebuilds claims.csv (rerun trigger "params")."""
+    from eelpipe.claims import CLAIMS
+
+    return "; ".join(f"{c.id}: {c.target}" for c in CLAIMS)
+
+
+def write_claims(table, out_csv, log_path):
+    """Rule claims: eelpipe.claims.evaluate on the case table to CSV, and the summary in the
+    log."""
+    from eelpipe.claims import evaluate, read_cases_table, summary, write_claims_csv
+
+    results = evaluate(read_cases_table(table))
+    write_claims_csv(results, out_csv)
+    write_lines(log_path, [f"wrote {out_csv}: {summary(results)}"])
+
+
 def write_model_parameters(out_csv, params, log_path):
     """Rule model_parameters: eelpipe.params.parameter_table (defaults, params.overrides =
     config sim_overrides, params.common = case_defaults) to CSV, and a line in the log."""
@@ -371,7 +390,7 @@ def all_targets():
     targets = [f"{figure_prefix(name)}.{ext}" for name in SELECTED
                for ext in REGISTRY[name].outputs]
     if ALL_CASES:
-        targets += list(TABLES.values()) + [REPORT_TABLES["outcomes"]]
+        targets += list(TABLES.values()) + [REPORT_TABLES["claims"], REPORT_TABLES["outcomes"]]
     targets.append(REPORT_TABLES["parameters"])
     return targets
 

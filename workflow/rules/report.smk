@@ -2,16 +2,34 @@
 # * the figures flagged with report(...) in common.smk (figure_outputs), each with the caption
 #   workflow/report/figure.rst (its text from the figure's entry in eelpipe.figures.registry);
 # * under TABLE_CATEGORY, the tables a reader needs to trust them (common.smk report_table, each
-#   with its caption in workflow/report/, which renders the CSV): the status counts per figure
-#   (figure_outcomes.csv, below), the optimal-stiffness table (rule aggregate) and every
-#   parameter of the simulations with the model version (model_parameters.csv, below);
+#   with its caption in workflow/report/, which renders the CSV): the study's claims checked on
+#   the case table (claims.csv, below), the status counts per figure (figure_outcomes.csv,
+#   below), the optimal-stiffness table (rule aggregate) and every parameter of the simulations
+#   with the model version (model_parameters.csv, below);
 # * the global description workflow/report/workflow.rst: the model version, the config, the
-#   status counts and the optimal-stiffness table.
-# Both rules run in the workflow's process (run:, like figure_spec) and only call the package
-# (through common.smk's write_figure_outcomes / write_model_parameters).
+#   claims, the status counts and the optimal-stiffness table.
+# The three rules run in the workflow's process (run:, like figure_spec) and only call the
+# package (through common.smk's write_claims / write_figure_outcomes / write_model_parameters).
 
 
 report: "../report/workflow.rst"
+
+
+# The reference study's statements (eelpipe.claims.CLAIMS) checked on the case table: holds /
+# fails / no data per claim (docs/claims.md). The claims' ids and targets are a param, so a new
+# or changed claim rebuilds the table (rerun trigger "params").
+rule claims:
+    input:
+        table=TABLES["csv"],
+    output:
+        csv=report_table(REPORT_TABLES["claims"], "claims.rst", "study claims"),
+    log:
+        "logs/report/claims.log",
+    params:
+        claims=claims_fingerprint(),
+    localrule: True
+    run:
+        write_claims(input.table, output.csv, log[0])
 
 
 # How the cases of each selected figure ended (ok / buckled / not_steady / other), from the
