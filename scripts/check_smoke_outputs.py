@@ -18,7 +18,9 @@ the cases each one needs; results/tables/cases_manifest.txt: every simulated cas
   (freq_Hz, D) of the fig16/fig17 grid with its best E inside the grid;
 * the report's tables: figure_outcomes.csv has one row per spec (and ``all``) whose counts add
   up to the spec's cases, model_parameters.csv one row per ModelParams field after the
-  current MODEL_VERSION.
+  current MODEL_VERSION, claims.csv one row per claim of eelpipe.claims.CLAIMS (registry order)
+  with a verdict holds / fails / no data (which verdict is not checked: a claim that fails is
+  a finding).
 
 Exit 0 when everything holds, 1 with one line per problem otherwise.
 """
@@ -157,6 +159,18 @@ def main(argv: list[str] | None = None) -> int:
         elif par["value"].iloc[0] != str(MODEL_VERSION):
             problems.append(f"model_parameters.csv: MODEL_VERSION {par['value'].iloc[0]} != "
                             f"{MODEL_VERSION}")
+
+    if check_file("results/tables/claims.csv"):
+        from eelpipe.claims import VERDICTS, claim_ids
+
+        cl = pd.read_csv(root / "results/tables/claims.csv", dtype=str, keep_default_na=False)
+        if list(cl["id"]) != claim_ids():
+            problems.append(f"claims.csv: ids {list(cl['id'])} != the registry's {claim_ids()}")
+        bad = sorted(set(cl["verdict"]) - set(VERDICTS))
+        if bad:
+            problems.append(f"claims.csv: verdicts {bad} not in {VERDICTS}")
+        counts = cl["verdict"].value_counts()
+        print("claims: " + ", ".join(f"{counts.get(v, 0)} {v}" for v in VERDICTS))
 
     for p in problems:
         print(f"PROBLEM: {p}", file=sys.stderr)

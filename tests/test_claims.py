@@ -148,7 +148,7 @@ def test_rows_outside_the_study_conditions_are_ignored():
     assert _verdicts(pd.concat([table, extra], ignore_index=True)) == ALL_HOLD
 
 
-# ---- failing variants, thresholds at their bounds -------------------------------------------------
+# ---- failing variants, thresholds at their bounds -----------------------------------------------
 
 def _falling_at_5Hz(table, D):
     """The 5 Hz line of D made to fall with E."""
@@ -276,7 +276,7 @@ def test_baseline_tolerances(kwargs, cid, verdict):
     assert _result(table, cid).verdict == verdict
 
 
-# ---- no data, statuses that do not count ----------------------------------------------------------
+# ---- no data, statuses that do not count --------------------------------------------------------
 
 def test_empty_table_is_no_data_everywhere():
     empty = _study().iloc[0:0]
@@ -328,7 +328,8 @@ def test_a_line_with_fewer_than_three_counted_points_is_not_counted():
     for E in E_SUBSET[1:4]:       # the D = 0.07 line keeps 2 counted points of 5
         table = _set(table, "status", "buckled", E_Pa=E, **at)
     r = _result(table, "S1b")
-    assert r.verdict == HOLDS and r.measured.startswith("lines falling: 3/3 = 1 (1 with < 3 points)")
+    assert r.verdict == HOLDS
+    assert r.measured.startswith("lines falling: 3/3 = 1 (1 with < 3 points)")
     assert "D=0.07: 2 pts, 3 not counted, not counted" in r.measured
     for D in (0.11, 0.15, 0.18):
         for E in E_SUBSET[1:4]:
@@ -445,3 +446,21 @@ def test_cli_bad_compare_exits_2(tmp_path, capsys):
     assert "expected NAME=RESULTS_DIR" in capsys.readouterr().err
     assert cli.main(["claims", str(res), "--compare", f"this={res}"]) == 2
     assert "is taken" in capsys.readouterr().err
+
+
+def test_a_new_claim_is_one_entry(tmp_path):
+    """The example of docs/claims.md: an efficiency trend, evaluated and written after the
+    registry's claims."""
+    new = claims.Claim("S5", "At 1 Hz the efficiency rises with E for every D.", "fig13",
+                       "f = 1 Hz; lines along E, one per D", claims._fig12((1.0,)),
+                       claims._trend_test("E_Pa", ("D",), "rises", claims.MOST_LINES,
+                                          metric="efficiency"), claims._MOST)
+    table = _study(freqs=(1.0,))
+    mask = np.isclose(table["freq_Hz"], 1.0) & ~np.isclose(table["D"], 0.01)
+    table.loc[mask, "efficiency"] = 0.1 * np.log10(table.loc[mask, "E_Pa"])
+    results = claims.evaluate(table, (*claims.CLAIMS, new))
+    assert (results[-1].id, results[-1].verdict, results[-1].value) == ("S5", HOLDS, 1.0)
+    table.loc[mask, "efficiency"] = -table.loc[mask, "efficiency"]
+    assert claims.evaluate(table, (new,))[0].verdict == FAILS
+    claims.write_claims_csv(list(reversed(results)), tmp_path / "c.csv")
+    assert pd.read_csv(tmp_path / "c.csv")["id"].tolist() == [*claims.claim_ids(), "S5"]

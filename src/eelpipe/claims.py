@@ -314,8 +314,9 @@ class _Line(NamedTuple):
     text: str
 
 
-def _lines(rows: pd.DataFrame, along: str, by: Sequence[str], direction: str) -> list[_Line]:
-    """One line per value of the ``by`` columns, along ``along``, judged by
+def _lines(rows: pd.DataFrame, along: str, by: Sequence[str], direction: str,
+           metric: str = SPEED) -> list[_Line]:
+    """One line of ``metric`` per value of the ``by`` columns, along ``along``, judged by
     :func:`line_behaves` on the counted rows."""
     out = []
     if rows.empty:
@@ -323,8 +324,8 @@ def _lines(rows: pd.DataFrame, along: str, by: Sequence[str], direction: str) ->
     for key, group in rows.groupby(list(by), sort=True):
         key = key if isinstance(key, tuple) else (key,)
         label = " ".join(_axis_label(n, float(k)) for n, k in zip(by, key, strict=True))
-        ok = group[_counted(group, SPEED)].sort_values(along, kind="stable")
-        values = ok[SPEED].to_numpy(dtype="float64")
+        ok = group[_counted(group, metric)].sort_values(along, kind="stable")
+        values = ok[metric].to_numpy(dtype="float64")
         n_left = len(group) - len(ok)
         left = f", {n_left} not counted" if n_left else ""
         if len(values) < MIN_LINE_POINTS:
@@ -356,15 +357,16 @@ def _describe(lines: Sequence[_Line]) -> str:
 _GERUND = {"rises": "rising", "falls": "falling"}
 
 
-def _trend_test(along: str, by: Sequence[str], direction: str, threshold: float
-                ) -> Callable[[pd.DataFrame], Outcome]:
-    """A test: lines of the selected rows along ``along``, one per ``by`` value; holds when the
-    fraction of counted lines that ``direction`` is at least ``threshold``."""
+def _trend_test(along: str, by: Sequence[str], direction: str, threshold: float,
+                metric: str = SPEED) -> Callable[[pd.DataFrame], Outcome]:
+    """A test: lines of ``metric`` (default the speed) of the selected rows along ``along``, one
+    per ``by`` value; holds when the fraction of counted lines that ``direction`` is at least
+    ``threshold``."""
 
     def test(rows: pd.DataFrame) -> Outcome:
-        lines = _lines(rows, along, by, direction)
+        lines = _lines(rows, along, by, direction, metric)
         counted = [ln for ln in lines if ln.counted]
-        note = _missing_note(rows, SPEED)
+        note = _missing_note(rows, metric)
         if not counted:
             return Outcome(NO_DATA, math.nan,
                            f"no line with >= {MIN_LINE_POINTS} counted points "
