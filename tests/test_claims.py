@@ -222,6 +222,16 @@ def test_s2a_fails_with_two_of_six_lines_not_rising():
     assert "D=0.07 not rise (up 7/8, 0.57 -> 0.01)" in r.measured
 
 
+def test_s3c_names_the_pair_that_does_not_fall():
+    table = _set(_study(), "speed_BL_per_s", 5.0, freq_Hz=5.0, D=0.07, E_Pa=1.0e5)
+    r = _result(table, "S3c")
+    assert r.verdict == FAILS and r.value == pytest.approx(53 / 54)
+    assert "pairs falling: 53/54" in r.measured
+    assert "; not falling: D=0.07 E=1e+05 Pa: 1.182 -> 5" in r.measured
+    only_3Hz = _study(freqs=(3.0,))
+    assert "no (D, E_Pa) with both f=3 Hz and f=5 Hz" in _result(only_3Hz, "S3c").measured
+
+
 def test_s2c_fails_when_the_stiff_columns_grow_with_D():
     table = _study()
     mask = np.isclose(table["freq_Hz"], 2.0) & (table["E_Pa"] > 1.0e5)

@@ -423,16 +423,17 @@ def _pair_test(axis: str, low: float, high: float, by: Sequence[str], threshold:
         merged = at_low[[*by, SPEED]].merge(at_high[[*by, SPEED]], on=list(by),
                                             suffixes=("_low", "_high"))
         if merged.empty:
-            return Outcome(NO_DATA, math.nan, f"no (D, E) with both {_axis_label(axis, low)} "
-                           f"and {_axis_label(axis, high)} counted{note}")
+            return Outcome(NO_DATA, math.nan, f"no ({', '.join(by)}) with both "
+                           f"{_axis_label(axis, low)} and {_axis_label(axis, high)} "
+                           f"counted{note}")
         falls = merged[f"{SPEED}_high"] < merged[f"{SPEED}_low"]
         n = int(falls.sum())
         frac = n / len(merged)
         bad = merged[~falls.to_numpy()]
-        details = "; not falling" * (len(bad) > 0) + "".join(
-            f"; {' '.join(_axis_label(b, float(r[b])) for b in by)}: "
-            f"{_g(r[f'{SPEED}_low'])} -> {_g(r[f'{SPEED}_high'])}"
-            for _, r in bad.head(MAX_LINES_SHOWN).iterrows())
+        details = "; ".join(f"{' '.join(_axis_label(b, float(r[b])) for b in by)}: "
+                            f"{_g(r[f'{SPEED}_low'])} -> {_g(r[f'{SPEED}_high'])}"
+                            for _, r in bad.head(MAX_LINES_SHOWN).iterrows())
+        details = f"; not falling: {details}" if details else ""
         more = f"; ... {len(bad) - MAX_LINES_SHOWN} more" if len(bad) > MAX_LINES_SHOWN else ""
         ratio = (merged[f"{SPEED}_high"] / merged[f"{SPEED}_low"]).median()
         return Outcome(HOLDS if frac >= threshold else FAILS, frac,
