@@ -474,3 +474,16 @@ def test_a_new_claim_is_one_entry(tmp_path):
     assert claims.evaluate(table, (new,))[0].verdict == FAILS
     claims.write_claims_csv(list(reversed(results)), tmp_path / "c.csv")
     assert pd.read_csv(tmp_path / "c.csv")["id"].tolist() == [*claims.claim_ids(), "S5"]
+
+
+def test_rows_off_fig12s_axis_do_not_enter_the_lines():
+    """Other figures' cases at Fig. 12's (D, f) but at E values off its 9-point axis (Fig. 10's
+    60 and 600 kPa) are not part of the lines: very slow ones would make S3a fail if they
+    were."""
+    table = _study()
+    extra = pd.DataFrame([_row(E, D, f, 0.01) for E in (6.0e4, 6.0e5) for D in D_FULL
+                          for f in (3.0, 4.0, 5.0)])
+    assert _verdicts(pd.concat([table, extra], ignore_index=True)) == ALL_HOLD
+    # the same slow points on the axis do break the lines
+    on_axis = _set(table.copy(), "speed_BL_per_s", 0.01, E_Pa=E_FULL[-1], freq_Hz=5.0)
+    assert _verdicts(on_axis)["S3a"] == claims.FAILS

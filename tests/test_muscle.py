@@ -12,7 +12,7 @@ from eelpipe.params import ModelParams
                          [(1, 0.99, 0.01), (2, 0.87, 0.07), (3, 0.75, 0.14), (5, 0.61, 0.24)])
 def test_caf_peak_and_trough(f, peak, trough):
     """Steady isometric cycle, set P1, duty 0.36 (model §3.2 check values)."""
-    _, caf = mus.isometric_caf_cycle(f)
+    _, caf = mus.isometric_caf_cycle(f, ModelParams(duty=0.36))
     assert caf.max() == pytest.approx(peak, abs=0.01)
     assert caf.min() == pytest.approx(trough, abs=0.01)
 

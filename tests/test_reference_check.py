@@ -169,3 +169,40 @@ def test_calibrate_round2_quick_writes_outputs(tmp_path):
     assert main(["calibrate", "--round", "2", "--quick", "--quiet", "--workers", "1",
                  "--out-dir", str(tmp_path)]) == 0
     assert (tmp_path / "runs_round2.csv").read_text().count("\n") == n_rows
+
+
+@pytest.mark.slow
+def test_calibrate_round3_quick_scores_candidates_on_the_claims(tmp_path):
+    """`eelpipe calibrate --round 3 --quick`: two candidates (the two readings of D) on the
+    baseline and three 1 Hz cases, steady runs; each scored in both COD frames on the claims of
+    eelpipe.claims, best first, and a rerun computes nothing new."""
+    import csv
+
+    import yaml
+
+    from eelpipe import calibrate_round3 as r3
+    from eelpipe.cli import main
+
+    assert main(["calibrate", "--round", "3", "--quick", "--quiet", "--workers", "1",
+                 "--out-dir", str(tmp_path)]) == 0
+    with open(tmp_path / "candidates_round3.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 4                          # 2 candidates x 2 COD frames
+    assert {r["candidate"] for r in rows} == {"absolute", "relative"}
+    assert {r["cod_frame"] for r in rows} == {"com", "body_line"}
+    losses = [float(r["loss"]) for r in rows]
+    assert losses == sorted(losses)
+    for r in rows:
+        assert r["B1"] in ("holds", "fails") and r["S3a"] == "no data"   # no 3-5 Hz cases
+    # the baseline is the same case under both readings (sigma_ref = 20 E = 2 MPa there)
+    base = {(r["candidate"], r["cod_frame"]): float(r["B1 U"]) for r in rows}
+    assert base["absolute", "com"] == pytest.approx(base["relative", "com"], rel=1e-12)
+    with open(tmp_path / "chosen_round3.yaml") as fh:
+        doc = yaml.safe_load(fh)
+    assert doc["round"] == 3 and doc["chosen"]["candidate"] == rows[0]["candidate"]
+    assert set(doc["chosen"]["claims"]) == set(r3.SCORED_CLAIMS)
+    n_rows = (tmp_path / "runs_round3.csv").read_text().count("\n")
+    assert n_rows == 1 + 2 * 4
+    assert main(["calibrate", "--round", "3", "--quick", "--quiet", "--workers", "1",
+                 "--out-dir", str(tmp_path)]) == 0
+    assert (tmp_path / "runs_round3.csv").read_text().count("\n") == n_rows

@@ -10,4 +10,4 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0+unknown"
 
 #: bump when a change alters simulated numbers; the workflow reruns simulations when it changes
-MODEL_VERSION = "7"
+MODEL_VERSION = "8"

@@ -216,7 +216,10 @@ def _parse_row(row: dict[str, str]) -> dict[str, Any]:
 #: the model round 1 searched on (the MODEL_VERSION 4 defaults of everything it did not search);
 #: later defaults do not change what ``eelpipe calibrate --round 1`` reproduces
 ROUND1_BASE = ModelParams(moment="linear", C_D=1.0, C_T=2.7, s_active_end_L=1.0,
-                          active_edge="joint", wave_speed_definition="displacement")
+                          active_edge="joint", wave_speed_definition="displacement",
+                          # defaults that MODEL_VERSION 8 changed, pinned to round 1's model
+                          force_scaling="absolute", cod_frame="com",
+                          steady_floor_BL_per_s=0.0, alpha_m_s_mm=0.4, duty_scaling="fraction")
 
 
 def baseline_params(changes: dict[str, Any], proto: Protocol,

@@ -25,6 +25,8 @@ Candidates are changes to the MODEL_VERSION 7 defaults (:data:`BASE`):
   wavelength (``lambda_act_L`` 1.2) and Taylor's tangential constant (``C_T`` 2.7, as printed).
 * stage **Q2 combinations** (:func:`q2_candidates`): the changes of the :data:`N_COMBINE` best
   Q1 candidates other than the reading of D, combined pairwise under the best reading.
+* stage **Q3 refinement** (:data:`Q3`, declared after Q1's results and before Q2's): half
+  steps of Q1's two best changes, alone and together.
 * The frame of the COD midline (MODEL §7 A23) is a metric choice: every run records the
   travelling index in both frames (``zeta_com``, ``zeta_line``), and B5 is scored with each.
 * Not searched: the calcium table's interpolation. It is not a modelling choice: the table is
@@ -33,7 +35,8 @@ Candidates are changes to the MODEL_VERSION 7 defaults (:data:`BASE`):
   rates k1-k4 stay.
 
 Score (:func:`score`): the claims of :mod:`eelpipe.claims` evaluated on the candidate's table;
-the loss counts failed claims (S1a .. S4, B1, B4, B5: one each) and adds the squared misses of the
+the loss counts the scored claims that do not hold (S1a .. S4, B1, B4, B5: one each; S2c is
+``no data`` on the subset for every candidate, its D lines above 0.03 having two points) and adds the squared misses of the
 quantitative ones in units of their tolerance (S4's three speeds against 15 %, B1 against 5 %, the
 B4 wave speed against 5 % and efficiency against 1 point), so among candidates failing the same
 claims the closer one wins. Ties go to the earlier candidate of the declared list.
@@ -63,10 +66,17 @@ SUBSET = (BASELINE_CASE, *((E, D, f) for f in F_SUBSET_HZ for D in D_SUBSET
                            for E in E_SUBSET_PA))
 
 #: what every candidate is a change of: the MODEL_VERSION 7 defaults, with the run protocol
-#: pinned so that later default changes do not change what the round reproduces
+#: pinned (these enter the cache keys)
 BASE = {"mu_b_Pa_s": 3.0e3, "n_links": 40, "fluid": True, "t_min_s": 0.0, "t_max_s": 60.0,
         "min_cycles": 1, "steady_tol": 2.0e-3, "steady_span_s": 1.0, "avg_cycles": 1,
         "speed_restarts": 2, "atol_scale": 1.0, "rtol": 1.0e-3}
+#: the MODEL_VERSION 7 values of the defaults that MODEL_VERSION 8 changed (from this round),
+#: applied under every candidate so that the round reproduces with any later package defaults
+PINNED = {"force_scaling": "absolute", "sigma_ref_Pa": 2.0e6, "sigma_ref_per_E": 20.0,
+          "alpha_m_s_mm": 0.4, "duty": 0.36, "duty_scaling": "fraction",
+          "cod_frame": "com", "steady_floor_BL_per_s": 0.0}
+#: the model the round searches (its cache stamp): MODEL_VERSION 7 with PINNED
+SEARCHED_MODEL = "7"
 
 ABSOLUTE = {"force_scaling": "absolute", "sigma_ref_Pa": 2.0e6}
 RELATIVE = {"force_scaling": "relative", "sigma_ref_per_E": 20.0}
@@ -85,6 +95,15 @@ Q1: tuple[tuple[str, dict[str, Any]], ...] = (
     ("relative_duty0.5", {**RELATIVE, "duty": 0.5}),
     ("relative_lambda1.2", {**RELATIVE, "lambda_act_L": 1.2}),
     ("relative_C_T2.7", {**RELATIVE, "C_T": 2.7}),
+)
+#: stage Q3 (declared after Q1's results, before Q2's): Q1's two best changes, the shorter
+#: pulse (duty 0.25) and the faster muscle (alpha_m 0.2), both overshoot S4 at 3-4 Hz while
+#: approaching it at 5 Hz; Q3 halves each step from today's value (duty 0.36 -> 0.3,
+#: alpha_m 0.4 -> 0.3) alone and together
+Q3: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("relative_alpha_m0.3", {**RELATIVE, "alpha_m_s_mm": 0.3}),
+    ("relative_duty0.3", {**RELATIVE, "duty": 0.3}),
+    ("relative_alpha_m0.3+duty0.3", {**RELATIVE, "alpha_m_s_mm": 0.3, "duty": 0.3}),
 )
 #: how many of the best Q1 candidates' changes Q2 combines pairwise
 N_COMBINE = 3
@@ -109,18 +128,17 @@ def run_key(changes: dict[str, Any], case: tuple[float, float, float]) -> str:
 
 class Cache:
     """``runs_round3.csv``: one row per simulated case, appended as soon as its job finishes;
-    valid for one MODEL_VERSION (stale files are renamed aside)."""
+    valid for one searched model (:data:`SEARCHED_MODEL`; stale files are renamed aside)."""
 
     def __init__(self, path: Path) -> None:
-        from . import MODEL_VERSION
-
         self.path = path
         self.rows: dict[str, dict[str, Any]] = {}
         stamp = path.with_suffix(".model_version")
-        if path.exists() and (not stamp.exists() or stamp.read_text().strip() != MODEL_VERSION):
+        if path.exists() and (not stamp.exists()
+                              or stamp.read_text().strip() != SEARCHED_MODEL):
             path.rename(path.with_suffix(".csv.stale"))
         path.parent.mkdir(parents=True, exist_ok=True)
-        stamp.write_text(MODEL_VERSION + "\n")
+        stamp.write_text(SEARCHED_MODEL + "\n")
         if path.exists():
             with open(path, newline="") as fh:
                 for row in csv.DictReader(fh):
@@ -157,7 +175,8 @@ def simulate_chunk(jobs: Sequence[tuple[str, dict[str, Any], tuple[float, float,
     from .io import OK_STATUSES, build_case
     from .metrics import case_metrics
 
-    params = [ModelParams().replace(**case_changes(ch, case)) for _n, ch, case in jobs]
+    params = [ModelParams().replace(**{**PINNED, **case_changes(ch, case)})
+              for _n, ch, case in jobs]
     t0 = time.perf_counter()
     with threadpool_limits(limits=1, user_api="blas"):
         try:
@@ -270,7 +289,7 @@ def score(name: str, changes: dict[str, Any], rows: Sequence[dict[str, Any]],
         err = (v - target) / (target * tol if rel else tol)
         miss2 += err * err if math.isfinite(err) else 100.0
     out["zeta_baseline"] = _value(rows, *BASELINE_CASE, zeta)
-    out["n_claims_failed"] = n_fail
+    out["n_claims_not_holding"] = n_fail
     out["sum_sq_misses"] = miss2
     out["loss"] = n_fail + miss2
     out["n_ok"] = sum(r["status"] == "ok" for r in rows)
@@ -314,7 +333,7 @@ def q2_candidates(scored: Sequence[dict[str, Any]]) -> list[tuple[str, dict[str,
     return out
 
 
-SCORE_ORDER = ("candidate", "cod_frame", "loss", "n_claims_failed", "sum_sq_misses",
+SCORE_ORDER = ("candidate", "cod_frame", "loss", "n_claims_not_holding", "sum_sq_misses",
                *SCORED_CLAIMS, *(m[0] for m in MISSES), "zeta_baseline", "n_ok", "n_cases",
                "statuses", "core_s", "changes", *(f"{c}_measured" for c in SCORED_CLAIMS))
 
@@ -334,8 +353,8 @@ def search(out_dir: Path, workers: int = 2, log: Callable[[str], None] = print,
     scored = [score(n, ch, runs[n], z) for n, ch in q1 for z in ("traveling_index", "zeta_line")]
     if not quick:
         q2 = q2_candidates(scored)
-        runs2 = run_candidates(cache, q2, cases, workers, log)
-        scored += [score(n, ch, runs2[n], z) for n, ch in q2
+        runs2 = run_candidates(cache, [*q2, *Q3], cases, workers, log)
+        scored += [score(n, ch, runs2[n], z) for n, ch in [*q2, *Q3]
                    for z in ("traveling_index", "zeta_line")]
     order = {n: i for i, (n, _c) in enumerate(q1)}
     scored.sort(key=lambda s: (s["loss"], order.get(s["candidate"], len(order))))

@@ -75,6 +75,12 @@ BASELINE_FREQ_HZ = 1.0
 FIG12_D = (0.03, 0.05, 0.07, 0.11, 0.15, 0.18)
 FIG12_E_MIN_PA = 1.0e4
 FIG12_E_MAX_PA = 1.0e6
+#: Fig. 12's E axis (Pa): 9 log-spaced values, 10 kPa .. 1 MPa (4 per decade). Trend lines use
+#: only rows on this axis, so that cases of other figures at the same (D, f) (Fig. 10's 60 and
+#: 600 kPa, Fig. 16's 17-point axis) do not make the grid uneven; a subset of it (e.g. every
+#: other value) also works. Matched to FIG12_AXIS_RTOL (the case id spells 6 digits).
+FIG12_E_AXIS_PA = tuple(1.0e4 * 10.0 ** (k / 4.0) for k in range(9))
+FIG12_AXIS_RTOL = 1.0e-5
 
 #: relative tolerance when matching a parameter value of the table (E_Pa, D, freq_Hz, mu_Pa_s),
 #: which cases.csv writes with 10 significant digits
@@ -246,11 +252,18 @@ def fig12_rows(table: pd.DataFrame, freqs_Hz: Sequence[float], D: Sequence[float
                E_min_Pa: float = FIG12_E_MIN_PA, E_max_Pa: float = FIG12_E_MAX_PA
                ) -> pd.DataFrame:
     """Fig. 12's rows of :func:`study_rows` at the frequencies ``freqs_Hz`` (Hz), the amplitudes
-    ``D`` (a subset of :data:`FIG12_D`) and ``E_min_Pa <= E_Pa <= E_max_Pa`` (Pa)."""
+    ``D`` (a subset of :data:`FIG12_D`) and ``E_min_Pa <= E_Pa <= E_max_Pa`` (Pa) on Fig. 12's
+    E axis (:data:`FIG12_E_AXIS_PA`)."""
+    import numpy as np
+
     rows = study_rows(table)
     E = rows["E_Pa"].astype(float)
     in_E = E.between(E_min_Pa * (1 - MATCH_RTOL), E_max_Pa * (1 + MATCH_RTOL))
-    return rows[in_E & _close_any(rows["freq_Hz"], freqs_Hz) & _close_any(rows["D"], D)]
+    on_axis = np.zeros(len(rows), dtype=bool)
+    for E_axis in FIG12_E_AXIS_PA:
+        on_axis |= np.isclose(E.to_numpy(dtype="float64"), E_axis, rtol=FIG12_AXIS_RTOL, atol=0.0)
+    return rows[in_E & on_axis & _close_any(rows["freq_Hz"], freqs_Hz)
+                & _close_any(rows["D"], D)]
 
 
 def _counted(rows: pd.DataFrame, column: str) -> pd.Series:

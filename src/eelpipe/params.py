@@ -66,17 +66,21 @@ class ModelParams:
                              "(docs/model-choices.md §5): 2 MPa, option B-like (D in units of "
                              "2 MPa); option A would be P0 = 60.86 kPa",
                              minimum=0.0)
-    force_scaling: str = _p("absolute", "", "meaning of D (model §3.4, §7 A8): 'absolute' = "
+    force_scaling: str = _p("relative", "", "meaning of D (model §3.4, §7 A8): 'absolute' = "
                             "f = D sigma_ref_Pa a b chi (sigma_ref a stress); 'relative' = "
                             "sigma_ref = sigma_ref_per_E * E_Pa (D measured against the body's "
-                            "own stiffness)", choices=("absolute", "relative"))
+                            "own stiffness). Calibration round 3 (docs/model-choices.md §8): "
+                            "'relative' (the study's Fig. 12 trends at 3-5 Hz; 'absolute' "
+                            "reverses them)", choices=("absolute", "relative"))
     sigma_ref_per_E: float = _p(20.0, "1", "c in sigma_ref = c E_Pa, used only with "
                                 "force_scaling = 'relative' (model §3.4 option C)", minimum=0.0)
     lambda_act_L: float = _p(1.0, "L", "activation wavelength in body lengths (model §3.1). "
                              "Calibration round 2 (docs/model-choices.md §5): 1.0 L, the lower "
                              "end of the searched range", minimum=0.0, exclusive_min=True)
-    duty: float = _p(0.36, "1", "stimulus duty cycle delta (model §3.1); with duty_scaling = "
-                     "'duration' the duty at duty_ref_freq_Hz", minimum=0.0,
+    duty: float = _p(0.3, "1", "stimulus duty cycle delta (model §3.1); with duty_scaling = "
+                     "'duration' the duty at duty_ref_freq_Hz. Calibration round 3 "
+                     "(docs/model-choices.md §8): 0.3 (0.36 of the public lamprey codes until "
+                     "MODEL_VERSION 7)", minimum=0.0,
                      maximum=1.0, exclusive_min=True)
     duty_scaling: str = _p("fraction", "", "how the stimulus pulse scales with f (model §3.1, "
                            "an open choice): 'fraction' = the pulse is the fraction duty of "
@@ -116,7 +120,10 @@ class ModelParams:
     lc0_mm: float = _p(2.6, "mm", "CE optimal length", minimum=0.0)
     lambda2_per_mm2: float = _p(-2.23, "mm-2", "force-length curvature lambda_2")
     alpha_p_s_mm: float = _p(1.33, "s mm-1", "eccentric force-velocity slope", minimum=0.0)
-    alpha_m_s_mm: float = _p(0.4, "s mm-1", "concentric force-velocity slope", minimum=0.0)
+    alpha_m_s_mm: float = _p(0.3, "s mm-1", "concentric force-velocity slope; 1/alpha_m is "
+                             "the top shortening speed (3.3 mm/s = 1.2 Lm0/s). Calibration "
+                             "round 3 (docs/model-choices.md §8): 0.3 (0.4 of the public lamprey "
+                             "codes until MODEL_VERSION 7)", minimum=0.0)
     alpha_max: float = _p(1.8, "1", "eccentric force-velocity cap", minimum=1.0)
     se_smooth_mm: float = _p(0.0, "mm", "C^1 smoothing width of the SE slack (0 = exact max)",
                              minimum=0.0)
@@ -149,12 +156,13 @@ class ModelParams:
                                     "always stored. A metric choice, not dynamics. Calibration "
                                     "round 2 (docs/model-choices.md §5): 'curvature'",
                                     choices=("displacement", "curvature"))
-    cod_frame: str = _p("com", "", "frame of the midline that the COD analyses for the "
+    cod_frame: str = _p("body_line", "", "frame of the midline that the COD analyses for the "
                         "travelling index (model §5, §7 A23): 'com' = lateral displacement in "
                         "the centre-of-mass frame aligned with the mean heading (rigid yaw and "
                         "heave kept); 'body_line' = each snapshot's least-squares straight "
                         "line removed (rigid yaw and heave excluded). A metric choice, not "
-                        "dynamics", choices=("com", "body_line"))
+                        "dynamics. Calibration round 3 (docs/model-choices.md §8): "
+                        "'body_line'", choices=("com", "body_line"))
 
     # --- numerics -------------------------------------------------------------------------------
     solver: str = _p("radau", "", "integrator: 'radau' (eelpipe's ensemble Radau IIA stepper "

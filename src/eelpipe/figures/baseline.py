@@ -302,7 +302,8 @@ def fig08(out_prefix: Path, *, table: Path | None = None, case_files: Sequence[P
 def fig09(out_prefix: Path, *, table: Path | None = None, case_files: Sequence[Path] = (),
           spec: Mapping[str, Any]) -> list[Path]:
     """COD split of the lateral displacement ``body_y`` (points x samples over the whole periods
-    of the window) into standing and travelling parts (:func:`eelpipe.cod.
+    of the window; with the case's ``cod_frame = body_line`` each snapshot's best-fit straight
+    line removed, as for the travelling index) into standing and travelling parts (:func:`eelpipe.cod.
     standing_travelling_split`); three panels (full, standing, travelling) of ``n_snapshots``
     tracings over the last period vs s (BL), traveling index in the title.
 
@@ -321,6 +322,11 @@ def fig09(out_prefix: Path, *, table: Path | None = None, case_files: Sequence[P
     t = case.var("time")
     win = c.window_indices(t, case.freq_Hz, n_per)
     Y = case.var("body_y")[win].T                 # (points, samples), m
+    frame = case.param("cod_frame", "com")
+    if frame == "body_line":                      # the case's COD frame (docs/model.md §5)
+        from ..metrics import remove_body_line
+
+        Y = remove_body_line(case.var("body_x")[win].T, Y)
     Ys, Yt, zeta = cod.standing_travelling_split(Y)
     parts = {"full": Y, "standing": Ys, "travelling": Yt}
     parts = {k: np.real(np.asarray(v)) / L for k, v in parts.items()}
@@ -341,7 +347,8 @@ def fig09(out_prefix: Path, *, table: Path | None = None, case_files: Sequence[P
             ax.set_title(label)
             ax.set_xlabel("s (BL)")
         axes[0].set_ylabel("lateral displacement (BL)")
-        fig.suptitle(_title("fig09", case) + f"; traveling index ζ = {zeta:.3f}", fontsize=8)
+        fig.suptitle(_title("fig09", case) + f"; traveling index ζ = {zeta:.3f} "
+                     f"({'body-line' if frame == 'body_line' else 'COM'} frame)", fontsize=8)
         _status_note(fig, case)
         return c.save_figure(fig, out_prefix, pd.concat(frames, ignore_index=True))
 
