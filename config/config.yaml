@@ -37,11 +37,13 @@ case_defaults:
 
 # Model parameters given to every simulation as `--set NAME=VALUE` (ModelParams names); empty =
 # the model defaults. Changing anything here reruns every simulation.
-# Calibrated model choices (eelpipe calibrate --round 2 -> results/calibration/chosen_round2.yaml;
-# docs/model-choices.md §5) are the package defaults: moment=continuum, geometry=swapped,
-# muscle_model=hill, force_scaling=absolute, sigma_ref_Pa=2.0e+6, lambda_act_L=1.0, duty=0.36,
-# C_D=2.0, C_T=1.35, s_active_end_L=0.95, active_edge=cell, mu_b_Pa_s=3000.0, buckling_rule=fold,
-# wave_speed_definition=curvature.
+# Calibrated model choices (eelpipe calibrate --round 2 and --round 3 ->
+# results/calibration/chosen_round2.yaml, chosen_round3.yaml; docs/model-choices.md §5, §8) are
+# the package defaults: moment=continuum, geometry=swapped, muscle_model=hill,
+# force_scaling=relative, sigma_ref_per_E=20.0, lambda_act_L=1.0, duty=0.3,
+# alpha_m_s_mm=0.3, C_D=2.0, C_T=1.35, s_active_end_L=0.95, active_edge=cell,
+# mu_b_Pa_s=3000.0, buckling_rule=fold, wave_speed_definition=curvature, cod_frame=body_line.
+# The other reading of D: {force_scaling: absolute} (sigma_ref_Pa = 2 MPa; the same baseline).
 # Override any of them here, e.g. {muscle_model: caf_only}.
 sim_overrides: {}
 

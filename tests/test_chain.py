@@ -55,7 +55,7 @@ class _ConstantCaF:
 
 def test_static_bending_matches_closed_form():
     p = ModelParams(fluid=False, muscle_model="caf_only", D=0.01, sigma_ref_Pa=1e6,
-                    moment="linear", s_active_end_L=1.0, active_edge="joint")
+                    force_scaling="absolute", moment="linear", s_active_end_L=1.0, active_edge="joint")
     ch = Chain(p)
     ch.calcium = _ConstantCaF(ch.n_act)
     res = simulate_case(p.replace(t_min_s=0.0, min_cycles=1, rtol=1e-8), chain=ch, t_end_s=4.0)
@@ -115,7 +115,7 @@ def test_static_bending_continuum_moment_has_no_tension_softening():
     """moment = continuum: the static joint angle is the h -> 0 limit psi = -h (fL - fR) w/(2kw^2)
     (Eq. 11 without -(h^2/4)(fL + fR)), even at a drive that would fold the linear form's tail."""
     p = ModelParams(fluid=False, muscle_model="caf_only", D=0.01, sigma_ref_Pa=2e6,
-                    moment="continuum", s_active_end_L=1.0, active_edge="joint")
+                    force_scaling="absolute", moment="continuum", s_active_end_L=1.0, active_edge="joint")
     ch = Chain(p)
     ch.calcium = _ConstantCaF(ch.n_act)
     b = ch.body
@@ -135,7 +135,7 @@ def test_relative_force_scaling_is_sigma_per_E_times_E():
     """force_scaling = relative: f = D (c E) a b chi; at the E where c E equals sigma_ref_Pa the
     right-hand side is identical to the absolute reading, and it scales with E elsewhere."""
     rel = ModelParams(force_scaling="relative", sigma_ref_per_E=20.0, sigma_ref_Pa=1.0)
-    ab = ModelParams(sigma_ref_Pa=2.0e6)
+    ab = ModelParams(force_scaling="absolute", sigma_ref_Pa=2.0e6)
     assert rel.sigma_ref_effective_Pa == pytest.approx(2.0e6)
     y = _spun_state(Chain(ab))
     np.testing.assert_array_equal(Chain(rel).rhs(0.3, y), Chain(ab).rhs(0.3, y))

@@ -353,6 +353,7 @@ def test_baseline_figures_data(rendered: dict) -> None:
 
 def test_fig03_caf_cycle(rendered: dict) -> None:
     from eelpipe.muscle import isometric_caf_cycle
+    from eelpipe.params import ModelParams
 
     data = _csv("fig03", rendered)
     assert sorted(set(data.freq_Hz)) == [1.0, 5.0]
@@ -360,7 +361,7 @@ def test_fig03_caf_cycle(rendered: dict) -> None:
     _, caf = isometric_caf_cycle(5.0, n_per_cycle=200)
     np.testing.assert_allclose(one.caf_normalised_force, caf, rtol=1e-8)
     assert one.time_s.max() < 0.2
-    assert one.stimulus.mean() == pytest.approx(0.36, abs=0.01)
+    assert one.stimulus.mean() == pytest.approx(ModelParams().stimulus_duty, abs=0.01)
 
 
 # ---- determinism, errors, CLI ---------------------------------------------------------------------

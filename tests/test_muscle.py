@@ -151,9 +151,9 @@ def test_duty_scaling_duration_keeps_the_pulse_length_up_to_half_a_cycle():
         assert mus.stimulus(1.001 * want * T, np.array([0.0]), p)[0] == 0.0
     # a longer pulse at 3 Hz raises the isometric CaF peak over the fixed fraction's
     _, caf_frac = mus.isometric_caf_cycle(3.0, frac)
-    _, caf_dur = mus.isometric_caf_cycle(3.0, ModelParams(duty_scaling="duration"))
+    _, caf_dur = mus.isometric_caf_cycle(3.0, ModelParams(duty=0.36, duty_scaling="duration"))
     assert caf_dur.max() > caf_frac.max() + 0.02
     # at the reference frequency both readings are the same model
     _, a = mus.isometric_caf_cycle(1.0, frac)
-    _, b = mus.isometric_caf_cycle(1.0, ModelParams(duty_scaling="duration"))
+    _, b = mus.isometric_caf_cycle(1.0, ModelParams(duty=0.36, duty_scaling="duration"))
     np.testing.assert_array_equal(a, b)

@@ -111,8 +111,10 @@ def test_cli_bad_arguments(tmp_path, args, needle):
                           ("fold", "psi_fold_rad=0.5", "folded")])
 def test_buckling_case_is_recorded_not_crashed(tmp_path, rule, extra, needle):
     out = tmp_path / "b.nc"
+    # a soft body driven with an absolute stress (D sigma_ref / E = 180) folds its tail
     r = _cli("simulate", "--E-Pa", "2e3", "--D", "0.18", "--freq-Hz", "1", "--t-end-s", "4",
-             "--set", f"buckling_rule={rule}", "--set", extra, "--out", str(out))
+             "--set", f"buckling_rule={rule}", "--set", extra, "--set", "force_scaling=absolute",
+             "--out", str(out))
     assert r.returncode == 0, r.stderr
     m = json.loads(_cli("metrics", str(out), check=True).stdout)
     assert m["status"] == "buckled"

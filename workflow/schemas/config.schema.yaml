@@ -282,7 +282,7 @@ properties:
         type: number
         minimum: 0.0
       force_scaling:
-        description: "meaning of D (model §3.4, §7 A8): 'absolute' = f = D sigma_ref_Pa a b chi (sigma_ref a stress); 'relative' = sigma_ref = sigma_ref_per_E * E_Pa (D measured against the body's own stiffness); default 'absolute'"
+        description: "meaning of D (model §3.4, §7 A8): 'absolute' = f = D sigma_ref_Pa a b chi (sigma_ref a stress); 'relative' = sigma_ref = sigma_ref_per_E * E_Pa (D measured against the body's own stiffness). Calibration round 3 (docs/model-choices.md §8): 'relative' (the study's Fig. 12 trends at 3-5 Hz; 'absolute' reverses them); default 'relative'"
         enum: ["absolute", "relative"]
       sigma_ref_per_E:
         description: "c in sigma_ref = c E_Pa, used only with force_scaling = 'relative' (model §3.4 option C); default 20.0"
@@ -293,10 +293,17 @@ properties:
         type: number
         exclusiveMinimum: 0.0
       duty:
-        description: "stimulus duty cycle delta (model §3.1); default 0.36"
+        description: "stimulus duty cycle delta (model §3.1); with duty_scaling = 'duration' the duty at duty_ref_freq_Hz. Calibration round 3 (docs/model-choices.md §8): 0.3 (0.36 of the public lamprey codes until MODEL_VERSION 7); default 0.3"
         type: number
         exclusiveMinimum: 0.0
         maximum: 1.0
+      duty_scaling:
+        description: "how the stimulus pulse scales with f (model §3.1, an open choice): 'fraction' = the pulse is the fraction duty of every cycle; 'duration' = the pulse keeps its duration duty / duty_ref_freq_Hz, capped at half a cycle (left and right never on together): duty(f) = min(duty f / duty_ref_freq_Hz, 0.5); default 'fraction'"
+        enum: ["fraction", "duration"]
+      duty_ref_freq_Hz:
+        description: "frequency at which duty_scaling = 'duration' has the duty cycle duty [Hz]; default 1.0"
+        type: number
+        exclusiveMinimum: 0.0
       s_active_L:
         description: "muscles start here; the head before it is passive [L]; default 0.1"
         type: number
@@ -362,7 +369,7 @@ properties:
         type: number
         minimum: 0.0
       alpha_m_s_mm:
-        description: "concentric force-velocity slope [s mm-1]; default 0.4"
+        description: "concentric force-velocity slope; 1/alpha_m is the top shortening speed (3.3 mm/s = 1.2 Lm0/s). Calibration round 3 (docs/model-choices.md §8): 0.3 (0.4 of the public lamprey codes until MODEL_VERSION 7) [s mm-1]; default 0.3"
         type: number
         minimum: 0.0
       alpha_max:
@@ -404,6 +411,9 @@ properties:
       wave_speed_definition:
         description: "which body wave 'V' is in the Lighthill efficiency eta = (1 + U/V)/2 and in wave_speed_BL_per_s (model §4.4, §7 A16): 'displacement' (lateral-displacement wave) or 'curvature' (curvature wave); both speeds are always stored. A metric choice, not dynamics. Calibration round 2 (docs/model-choices.md §5): 'curvature'; default 'curvature'"
         enum: ["displacement", "curvature"]
+      cod_frame:
+        description: "frame of the midline that the COD analyses for the travelling index (model §5, §7 A23): 'com' = lateral displacement in the centre-of-mass frame aligned with the mean heading (rigid yaw and heave kept); 'body_line' = each snapshot's least-squares straight line removed (rigid yaw and heave excluded). A metric choice, not dynamics. Calibration round 3 (docs/model-choices.md §8): 'body_line'; default 'body_line'"
+        enum: ["com", "body_line"]
       solver:
         description: "integrator: 'radau' (eelpipe's ensemble Radau IIA stepper with the structured Jacobian and block-eliminated LUs: the fast path; several cases may share one run without changing each other's numbers) or 'reference' (textbook solve_ivp Radau, dense finite-difference Jacobian, fixed end time, for benchmarks); default 'radau'"
         enum: ["radau", "reference"]
@@ -435,6 +445,10 @@ properties:
         description: "steady when the remaining change of the cycle-mean speed, predicted from its last three points steady_span_s apart, is below this (relative; docs/model.md §4.3); default 0.002"
         type: number
         exclusiveMinimum: 0.0
+      steady_floor_BL_per_s:
+        description: "absolute floor of the steady test: when the three cycle speeds of the steady criterion are all below it, the run ends with status 'stationary' (the body does not swim: a dry body's integration drift reaches 0.008 BL/s; docs/model.md §4.3); 0 = off [BL s-1]; default 0.01"
+        type: number
+        minimum: 0.0
       steady_span_s:
         description: "time span between the points of the steady criterion and of the speed restart: m = ceil(steady_span_s f) cycles (one cycle at f <= 1 Hz, five at 5 Hz) [s]; default 1.0"
         type: number
