@@ -258,3 +258,17 @@ def test_a_body_that_does_not_swim_ends_stationary_with_its_metrics():
     # the floor off: the same run cannot be declared steady by the relative test
     res0 = simulate_case(p.replace(steady_floor_BL_per_s=0.0, t_max_s=4.0))
     assert res0.status != "stationary"
+
+
+@pytest.mark.slow
+def test_a_slow_body_still_accelerating_is_not_stationary():
+    """The floor needs the predicted final speed below it too: a soft, weakly driven body at
+    3 Hz swims at 0.008 BL/s after 2.3 s and still accelerates (a first version of the floor
+    stopped it there as 'stationary'); it reaches its steady state at ~0.07 BL/s."""
+    from eelpipe.params import parse_case_id
+
+    p = ModelParams().replace(**parse_case_id("E3000_D0.03_f3_mu3000_N40_water"))
+    res = simulate_case(p)
+    assert res.status == "ok", res.message
+    U = io.scalar_metrics(io.build_case(res))["speed_BL_per_s"]
+    assert U > 2 * p.steady_floor_BL_per_s

@@ -206,13 +206,17 @@ class _CaseRun:
                 or tk < p.t_min_s - 1e-12:
             return False
         U0, U1, U2 = (self.cycle_speeds[j - 1] for j in (k - 2 * m, k - m, k))
+        change = remaining_speed_change(U0, U1, U2)
+        # absolute floor: the three speeds AND the predicted final speed are below it (a body
+        # still accelerating from rest is not stationary, however slow it is now)
         floor_m_s = p.steady_floor_BL_per_s * p.length_m
-        if max(U0, U1, U2) < floor_m_s:
+        U_final = U2 + change * max(abs(U2), 1e-12)
+        if max(U0, U1, U2, U_final) < floor_m_s:
             self.finish("stationary", f"the body does not swim: cycle speeds {U0 / p.length_m:.2g}"
                         f", {U1 / p.length_m:.2g}, {U2 / p.length_m:.2g} BL/s after {k} cycles "
-                        f"are below steady_floor_BL_per_s = {p.steady_floor_BL_per_s}")
+                        f"(predicted final {U_final / p.length_m:.2g}) are below "
+                        f"steady_floor_BL_per_s = {p.steady_floor_BL_per_s}")
             return True
-        change = remaining_speed_change(U0, U1, U2)
         if change <= p.steady_tol:
             self.finish("ok", f"steady after {k} cycles: predicted remaining change of the cycle "
                         f"speed {change:.2e} (last change {abs(U2 - U1) / max(U2, 1e-12):.2e} "
