@@ -11,9 +11,15 @@ docs/model-choices.md). Only the baseline case is run here; no figure or sweep c
   claims a better fit than the model has is noticed.
 * B3 (N = 100 vs N = 40 within 0.1 %) compares the steady speeds of the two resolutions.
 
-Result of calibration round 2 (MODEL_VERSION 5, docs/model-choices.md §5): U = 0.5858 BL/s
-(-2.4 %), V = V_curv = 1.0024 BL/s (-4.5 %), eta = 79.2 % (+0.6 points), N = 100 vs 40:
--0.03 % (steady speeds) -- B1, B3 and B4 are met; zeta = 0.561 (-0.11) misses B5.
+Result of calibration round 3 (MODEL_VERSION 8, docs/model-choices.md §8; the baseline is the
+round-2 model's, the relative reading of D giving the same sigma_ref = 2 MPa there, with the
+travelling index read in the body-line frame): U = 0.5860 BL/s (-2.3 %), V = V_curv = 1.0020 BL/s
+(-4.6 %), eta = 79.2 % (+0.6 points), zeta = 0.663 (-0.009), N = 100 vs 40: +0.014 % --
+B1, B3, B4 and B5 are met.
+
+The bands on the model's own values are those of ``eelpipe check`` (speed 0.5 %, wave speeds
+1 %, eta 0.005, zeta 0.01): what a different machine or library version can move through the
+step sequence and the steady stop, not more.
 
 Runtime: about 1 min on one core (marked slow; still run in CI).
 """
@@ -30,23 +36,23 @@ from eelpipe.params import ModelParams
 # ---- the ONE place where the CI tolerances are stated ----------------------------------------
 #: study targets (B1-B5)
 STUDY = {"U": 0.60, "V": 1.05, "eta": 0.786, "zeta": 0.672}
-#: what the calibrated defaults achieve at the baseline (steady run; eelpipe calibrate --round 2,
-#: results/calibration/chosen_round2.yaml "final")
-ACHIEVED = {"U": 0.585832, "V_disp": 0.824660, "V_curv": 1.002419, "zeta": 0.560929}
+#: what the calibrated defaults achieve at the baseline (steady run; the full config's baseline
+#: row under MODEL_VERSION 8, tests/golden/study_cases.csv)
+ACHIEVED = {"U": 0.586007, "V_disp": 0.824860, "V_curv": 1.001968, "zeta": 0.663479}
 #: tolerances on the model's own values (numerical reproducibility across machines/libraries;
 #: the steady stop has steady_tol = 2e-3, so U is only defined to a few 1e-3)
 CI_TOLERANCES = {
-    "U_rel": 0.02,       # U within 2 % of ACHIEVED["U"]
-    "V_rel": 0.02,       # V_disp, V_curv within 2 %
-    "eta_abs": 0.005,    # eta within half a percentage point
-    "zeta_abs": 0.02,    # zeta within 0.02
+    "U_rel": 0.005,      # U within 0.5 % of ACHIEVED["U"] (eelpipe check: speed rtol 5e-3)
+    "V_rel": 0.01,       # V_disp, V_curv within 1 % (eelpipe check: wave speeds rtol 1e-2)
+    "eta_abs": 0.005,    # eta within half a percentage point (eelpipe check: efficiency)
+    "zeta_abs": 0.01,    # zeta within 0.01 (eelpipe check: traveling_index)
 }
 #: the issue's aims against the study values
 AIM = {"U_rel": 0.05, "V_rel": 0.05, "eta_abs": 0.01, "zeta_abs": 0.05}
 #: targets the calibrated model does NOT reach (the honest part; see docs/model-choices.md)
-MISSED = ("B5",)
+MISSED: tuple[str, ...] = ()
 #: B3: the study's |U(N=100)/U(N=40) - 1| < 0.1 %; the model gives -0.03 % at the steady state
-#: (U40 = 0.58583, U100 = 0.58566 BL/s; scripts/convergence_study.py resolution)
+#: (MODEL_VERSION 8: U40 = 0.586007, U100 = 0.586092 BL/s, +0.014 %; steady runs of the defaults)
 B3_STUDY_REL = 1.0e-3
 
 

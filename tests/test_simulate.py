@@ -252,7 +252,7 @@ def test_a_body_that_does_not_swim_ends_stationary_with_its_metrics():
     res = simulate_case(p)
     assert res.status == "stationary", res.message
     assert "does not swim" in res.message
-    assert res.t_cycle[-1] == pytest.approx(3.0)
+    assert res.t_cycle[-1] == pytest.approx(3.0)        # cycle 3 m (m = 1 at 1 Hz)
     m = io.scalar_metrics(io.build_case(res))
     assert abs(m["speed_BL_per_s"]) < 1e-3
     # the floor off: the same run cannot be declared steady by the relative test
@@ -270,5 +270,9 @@ def test_a_slow_body_still_accelerating_is_not_stationary():
     p = ModelParams().replace(**parse_case_id("E3000_D0.03_f3_mu3000_N40_water"))
     res = simulate_case(p)
     assert res.status == "ok", res.message
+    # the second version (prediction from cycle 2 m + 1) was fooled by the start-up cycle here
+    p = ModelParams().replace(**parse_case_id("E2000_D0.03_f3_mu3000_N40_water"))
+    res = simulate_case(p)
+    assert res.status == "ok", res.message
     U = io.scalar_metrics(io.build_case(res))["speed_BL_per_s"]
-    assert U > 2 * p.steady_floor_BL_per_s
+    assert 2 * p.steady_floor_BL_per_s < U

@@ -208,10 +208,11 @@ class _CaseRun:
         U0, U1, U2 = (self.cycle_speeds[j - 1] for j in (k - 2 * m, k - m, k))
         change = remaining_speed_change(U0, U1, U2)
         # absolute floor: the three speeds AND the predicted final speed are below it (a body
-        # still accelerating from rest is not stationary, however slow it is now)
+        # still accelerating from rest is not stationary, however slow it is now), judged on
+        # span points after the first span (the start-up cycles are no part of the approach)
         floor_m_s = p.steady_floor_BL_per_s * p.length_m
         U_final = U2 + change * max(abs(U2), 1e-12)
-        if max(U0, U1, U2, U_final) < floor_m_s:
+        if k >= 3 * m and max(U0, U1, U2, U_final) < floor_m_s:
             self.finish("stationary", f"the body does not swim: cycle speeds {U0 / p.length_m:.2g}"
                         f", {U1 / p.length_m:.2g}, {U2 / p.length_m:.2g} BL/s after {k} cycles "
                         f"(predicted final {U_final / p.length_m:.2g}) are below "

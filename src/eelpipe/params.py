@@ -190,8 +190,9 @@ class ModelParams:
                            "below this (relative; docs/model.md §4.3)", minimum=0.0,
                            exclusive_min=True)
     steady_floor_BL_per_s: float = _p(0.01, "BL s-1", "absolute floor of the steady test: when "
-                                      "the three cycle speeds of the steady criterion and the "
-                                      "final speed they predict are all below it, the run ends "
+                                      "the three cycle speeds of the steady criterion (from "
+                                      "cycle 3 m on) and the final speed they predict are all "
+                                      "below it, the run ends "
                                       "with status 'stationary' (the "
                                       "body does not swim: a dry body's integration drift "
                                       "reaches 0.008 BL/s; docs/model.md §4.3); 0 = off",
