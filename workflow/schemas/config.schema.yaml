@@ -446,7 +446,7 @@ properties:
         type: number
         exclusiveMinimum: 0.0
       steady_floor_BL_per_s:
-        description: "absolute floor of the steady test: when the three cycle speeds of the steady criterion are all below it, the run ends with status 'stationary' (the body does not swim: a dry body's integration drift reaches 0.008 BL/s; docs/model.md §4.3); 0 = off [BL s-1]; default 0.01"
+        description: "absolute floor of the steady test: when the three cycle speeds of the steady criterion (from cycle 3 m on) and the final speed they predict are all below it, the run ends with status 'stationary' (the body does not swim: a dry body's integration drift reaches 0.008 BL/s; docs/model.md §4.3); 0 = off [BL s-1]; default 0.01"
         type: number
         minimum: 0.0
       steady_span_s:
