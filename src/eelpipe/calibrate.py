@@ -170,8 +170,10 @@ def run_key(changes: dict[str, Any], proto: Protocol) -> str:
                       sort_keys=True)
 
 
-def append_csv_row(path: Path, row: dict[str, Any], columns: Iterable[str]) -> None:
-    """Append ``row`` (missing columns empty) to the CSV cache ``path``, header first if new."""
+def append_csv_rows(path: Path, rows: Iterable[dict[str, Any]], columns: Iterable[str],
+                    float_spec: str | None = None) -> None:
+    """Append ``rows`` (missing columns empty, other keys left out) to the CSV cache ``path``,
+    header first if new; floats formatted with ``float_spec`` (e.g. ``".10g"``) when given."""
     columns = tuple(columns)
     new = not path.exists()
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -179,7 +181,54 @@ def append_csv_row(path: Path, row: dict[str, Any], columns: Iterable[str]) -> N
         w = csv.DictWriter(fh, fieldnames=columns)
         if new:
             w.writeheader()
-        w.writerow({k: row.get(k, "") for k in columns})
+        for row in rows:
+            w.writerow({k: (format(v, float_spec) if float_spec and isinstance(v, float) else v)
+                        for k, v in ((k, row.get(k, "")) for k in columns)})
+
+
+def append_csv_row(path: Path, row: dict[str, Any], columns: Iterable[str]) -> None:
+    """Append ``row`` (missing columns empty) to the CSV cache ``path``, header first if new."""
+    append_csv_rows(path, [row], columns)
+
+
+class StampedRunCache:
+    """A CSV run cache (rounds 2 and 3): one row per run keyed by ``key``, appended as soon as
+    it finishes, valid for one ``stamp`` (the model it was made with, in ``<path>.model_version``;
+    a file with another stamp is renamed to ``*.csv.stale``). ``float_fields`` are read back as
+    floats (NaN when empty); rows whose status is in ``rerun_statuses`` are not reused."""
+
+    def __init__(self, path: Path, stamp: str, columns: Iterable[str],
+                 float_fields: Iterable[str], rerun_statuses: Iterable[str] = ("timeout",),
+                 float_spec: str | None = None) -> None:
+        self.path, self.columns, self.float_spec = path, tuple(columns), float_spec
+        self.rows: dict[str, dict[str, Any]] = {}
+        stamp_file = path.with_suffix(".model_version")
+        if path.exists() and (not stamp_file.exists()
+                              or stamp_file.read_text().strip() != stamp):
+            path.rename(path.with_suffix(".csv.stale"))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        stamp_file.write_text(stamp + "\n")
+        if path.exists():
+            rerun = set(rerun_statuses)
+            with open(path, newline="") as fh:
+                for row in csv.DictReader(fh):
+                    r: dict[str, Any] = dict(row)
+                    for k in float_fields:
+                        try:
+                            r[k] = float(row[k])
+                        except (TypeError, ValueError):
+                            r[k] = math.nan
+                    if r["status"] not in rerun:
+                        self.rows[row["key"]] = r
+
+    def add(self, row: dict[str, Any]) -> None:
+        self.add_rows([row])
+
+    def add_rows(self, rows: Iterable[dict[str, Any]]) -> None:
+        rows = list(rows)
+        for row in rows:
+            self.rows[row["key"]] = row
+        append_csv_rows(self.path, rows, self.columns, self.float_spec)
 
 
 class RunCache:

@@ -44,7 +44,6 @@ what is missing; ``eelpipe calibrate --round 2``.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 from collections.abc import Callable, Iterable
@@ -60,7 +59,7 @@ from .calibrate import (
     SCREEN,
     WAVE_DEFS,
     Protocol,
-    append_csv_row,
+    StampedRunCache,
     eta_of,
     loss_of,
     simulate_metrics,
@@ -137,35 +136,15 @@ def _key(changes: dict[str, Any], proto: Protocol) -> str:
     return json.dumps({**changes, "protocol": proto.label}, sort_keys=True)
 
 
-class Cache:
-    """``runs_round2.csv``: one row per simulation, appended as soon as it finishes."""
+class Cache(StampedRunCache):
+    """``runs_round2.csv``: one row per simulation, appended as soon as it finishes; valid for
+    one MODEL_VERSION (its keys hold only the searched choices); wall-time-limited runs
+    (``timeout``) are rerun, not reused."""
 
     def __init__(self, path: Path) -> None:
         from . import MODEL_VERSION
 
-        self.path = path
-        self.rows: dict[str, dict[str, Any]] = {}
-        # the cache is valid for one MODEL_VERSION (its keys hold only the searched choices)
-        stamp = path.with_suffix(".model_version")
-        if path.exists() and (not stamp.exists() or stamp.read_text().strip() != MODEL_VERSION):
-            path.rename(path.with_suffix(".csv.stale"))
-        path.parent.mkdir(parents=True, exist_ok=True)
-        stamp.write_text(MODEL_VERSION + "\n")
-        if path.exists():
-            with open(path, newline="") as fh:
-                for row in csv.DictReader(fh):
-                    r: dict[str, Any] = dict(row)
-                    for k in METRIC_FIELDS[1:]:
-                        try:
-                            r[k] = float(row[k])
-                        except (TypeError, ValueError):
-                            r[k] = math.nan
-                    if r["status"] != "timeout":     # wall-time limited: rerun, do not reuse
-                        self.rows[row["key"]] = r
-
-    def add(self, row: dict[str, Any]) -> None:
-        self.rows[row["key"]] = row
-        append_csv_row(self.path, row, RUN_COLUMNS)
+        super().__init__(path, MODEL_VERSION, RUN_COLUMNS, METRIC_FIELDS[1:])
 
 
 def _worker(changes: dict[str, Any], proto: Protocol) -> dict[str, Any]:

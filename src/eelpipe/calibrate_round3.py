@@ -47,14 +47,15 @@ only what is missing. ``eelpipe calibrate --round 3``.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
+from .calibrate import StampedRunCache
+from .io import OK_STATUSES
 from .params import ModelParams
 
 #: the declared Fig. 12 subset: (E_Pa, D, freq_Hz)
@@ -126,41 +127,14 @@ def run_key(changes: dict[str, Any], case: tuple[float, float, float]) -> str:
     return json.dumps(case_changes(changes, case), sort_keys=True)
 
 
-class Cache:
-    """``runs_round3.csv``: one row per simulated case, appended as soon as its job finishes;
-    valid for one searched model (:data:`SEARCHED_MODEL`; stale files are renamed aside)."""
+class Cache(StampedRunCache):
+    """``runs_round3.csv``: one row per simulated case, appended as soon as its job finishes
+    (floats as %.10g); valid for one searched model (:data:`SEARCHED_MODEL`); ``timeout`` and
+    ``error`` rows are rerun, not reused."""
 
     def __init__(self, path: Path) -> None:
-        self.path = path
-        self.rows: dict[str, dict[str, Any]] = {}
-        stamp = path.with_suffix(".model_version")
-        if path.exists() and (not stamp.exists()
-                              or stamp.read_text().strip() != SEARCHED_MODEL):
-            path.rename(path.with_suffix(".csv.stale"))
-        path.parent.mkdir(parents=True, exist_ok=True)
-        stamp.write_text(SEARCHED_MODEL + "\n")
-        if path.exists():
-            with open(path, newline="") as fh:
-                for row in csv.DictReader(fh):
-                    r: dict[str, Any] = dict(row)
-                    for k in ("E_Pa", "D", "freq_Hz", *METRICS):
-                        try:
-                            r[k] = float(row[k])
-                        except (TypeError, ValueError):
-                            r[k] = math.nan
-                    if r["status"] not in ("timeout", "error"):
-                        self.rows[row["key"]] = r
-
-    def add(self, rows: Iterable[dict[str, Any]]) -> None:
-        new = not self.path.exists()
-        with open(self.path, "a", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=RUN_COLUMNS, extrasaction="ignore")
-            if new:
-                w.writeheader()
-            for row in rows:
-                self.rows[row["key"]] = row
-                w.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v)
-                            for k, v in row.items()})
+        super().__init__(path, SEARCHED_MODEL, RUN_COLUMNS, ("E_Pa", "D", "freq_Hz", *METRICS),
+                         rerun_statuses=("timeout", "error"), float_spec=".10g")
 
 
 def simulate_chunk(jobs: Sequence[tuple[str, dict[str, Any], tuple[float, float, float]]],
@@ -172,7 +146,7 @@ def simulate_chunk(jobs: Sequence[tuple[str, dict[str, Any], tuple[float, float,
     from threadpoolctl import threadpool_limits
 
     from .integrate import simulate_cases
-    from .io import OK_STATUSES, build_case
+    from .io import build_case
     from .metrics import case_metrics
 
     params = [ModelParams().replace(**{**PINNED, **case_changes(ch, case)})
@@ -219,7 +193,7 @@ def run_candidates(cache: Cache, candidates: Sequence[tuple[str, dict[str, Any]]
             futs = [ex.submit(simulate_chunk, ch) for ch in chunks]
             for fut in as_completed(futs):
                 rows = fut.result()
-                cache.add(rows)
+                cache.add_rows(rows)
                 done += len(rows)
                 names = sorted({r["candidate"] for r in rows})
                 log(f"[round 3 {done}/{len(todo)}] {', '.join(names)}: "
@@ -261,8 +235,7 @@ def _value(rows: Sequence[dict[str, Any]], E: float, D: float, f: float, metric:
     for r in rows:
         if (math.isclose(r["E_Pa"], E, rel_tol=1e-6) and math.isclose(r["D"], D, rel_tol=1e-9)
                 and math.isclose(r["freq_Hz"], f, rel_tol=1e-9)):
-            return float(r[metric]) if r["status"] in ("ok", "not_steady", "stationary") \
-                else math.nan
+            return float(r[metric]) if r["status"] in OK_STATUSES else math.nan
     return math.nan
 
 
