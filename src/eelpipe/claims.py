@@ -300,6 +300,16 @@ def _axis_label(name: str, value: float) -> str:
     return f"{name}={value:g}"
 
 
+def _combined(verdicts: Sequence[str]) -> str:
+    """One verdict for several parts (per-frequency panels, S4's speeds): ``fails`` when one
+    part fails, ``holds`` when every part holds, ``no data`` otherwise."""
+    if FAILS in verdicts:
+        return FAILS
+    if all(v == HOLDS for v in verdicts):
+        return HOLDS
+    return NO_DATA
+
+
 def line_behaves(values: Sequence[float], direction: str) -> tuple[bool, int, int]:
     """Whether the line ``values`` (sorted by its axis) rises (``direction="rises"``) or falls
     (``"falls"``) by the rule of the module docstring; also the number of its steps going that
@@ -408,12 +418,7 @@ def _per_panel_trend_test(panel: str, panels: Sequence[float], along: str, by: S
             sub = rows[_close(rows[panel], p)]
             outcomes.append((p, inner(sub)))
         verdicts = [o.verdict for _, o in outcomes]
-        if FAILS in verdicts:
-            verdict = FAILS
-        elif all(v == HOLDS for v in verdicts):
-            verdict = HOLDS
-        else:
-            verdict = NO_DATA
+        verdict = _combined(verdicts)
         fracs = [o.value for _, o in outcomes if math.isfinite(o.value)]
         text = " ".join(f"[{_axis_label(panel, p)} {o.verdict}: {o.measured}]"
                         for p, o in outcomes)
@@ -548,12 +553,7 @@ def _stiff_end_test(rows: pd.DataFrame) -> Outcome:
         ok = _within(u, target, S4_REL_TOL, None)
         verdicts.append(HOLDS if ok else FAILS)
         parts.append(f"f={f:g} Hz E={E:.4g} Pa: {_g(u)} BL/s ({dev:+.1%} from {target:g})")
-    if FAILS in verdicts:
-        verdict = FAILS
-    elif all(v == HOLDS for v in verdicts):
-        verdict = HOLDS
-    else:
-        verdict = NO_DATA
+    verdict = _combined(verdicts)
     worst = f"largest deviation {max(devs):.3g}; " if devs else ""
     return Outcome(verdict, max(devs) if devs else math.nan, worst + "; ".join(parts))
 
