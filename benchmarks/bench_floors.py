@@ -20,8 +20,9 @@ Variants (``--variants``, any of):
 * ``per_hz_05``: 3e-4 m/s and 3e-3 rad/s per Hz (the package's floors at 0.5 Hz, ten times them
   at 5 Hz).
 
-What these variants did on the full config is in docs/model-choices.md §11: the floors set most
-of the steps, and every looser variant biases the soft bodies at 4-5 Hz low by a few per cent.
+What these variants did is in docs/model-choices.md §11: the floors set most of the steps, and
+``per_hz_1`` as the default moved the soft bodies at 3.5-5 Hz of the full config low by about 3 %
+against tight runs.
 
     python benchmarks/bench_floors.py                          # 24 cases, seed 0, 6 s
     python benchmarks/bench_floors.py -n 48 --seed 1 --t-end 4 --variants package per_hz_1
@@ -35,6 +36,7 @@ from __future__ import annotations
 import argparse
 import csv
 import io
+import json
 import os
 import subprocess
 import sys
@@ -60,12 +62,11 @@ VARIANTS = {
 }
 
 WORKER = """
-import csv, sys, time
-import numpy as np
+import csv, json, sys, time
 from eelpipe.model.params import ModelParams, parse_case_id
 from eelpipe.results import casedata, io
 from eelpipe.run import integrate
-floors, t_end, tight = sys.argv[1], float(sys.argv[2]), sys.argv[3] == "1"
+floors, t_end, extra = sys.argv[1], float(sys.argv[2]), json.loads(sys.argv[3])
 cases = sys.argv[4:]
 if floors != "package":
     v, w, per_hz = floors.split(",")
@@ -78,7 +79,6 @@ if floors != "package":
         atol[nq + 2:2 * nq] = w * f * scale
         return atol
     integrate.absolute_tolerances = absolute_tolerances
-extra = {"rtol": 2e-4, "atol_scale": 0.2} if tight else {}
 params = [ModelParams(**parse_case_id(c), **extra) for c in cases]
 t0 = time.process_time()
 res = integrate.simulate_cases(params, t_end_s=t_end)
@@ -97,7 +97,8 @@ def run_variant(floors: str, cases: list[str], t_end: float, tight: bool = False
     """The cases in two processes; per case {U, iters, steps}, and the summed core seconds."""
     halves = [cases[0::2], cases[1::2]]
     procs = [subprocess.Popen([sys.executable, "-c", WORKER, floors, str(t_end),
-                               "1" if tight else "0", *h], stdout=subprocess.PIPE, text=True)
+                               json.dumps(TIGHT if tight else {}), *h],
+                              stdout=subprocess.PIPE, text=True)
              for h in halves if h]
     rows: dict[str, dict] = {}
     core = 0.0
@@ -121,6 +122,8 @@ def floors_arg(name: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from eelpipe.model.params import parse_case_id
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("-n", type=int, default=24, help="cases in the sample (default 24)")
     ap.add_argument("--seed", type=int, default=0)
@@ -137,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     ref, ref_core = run_variant("package", sample, args.t_end, tight=True)
     print(f"reference: {time.perf_counter() - t0:.1f} s wall, {ref_core:.1f} core s")
-    freq = {c: float(c.split("_f")[1].split("_")[0]) for c in sample}
+    freq = {c: parse_case_id(c)["freq_Hz"] for c in sample}
     bands = [("f <= 1 Hz", 0.0, 1.0), ("1 < f <= 3 Hz", 1.0, 3.0), ("f > 3 Hz", 3.0, 99.0)]
     print(f"{'variant':<10} {'iterations':>10} {'steps':>7} {'core s':>7} "
           f"{'max|dU|/U':>10} {'median':>8}   " + "   ".join(f"{b[0]}: max" for b in bands))
