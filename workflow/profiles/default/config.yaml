@@ -17,6 +17,15 @@ rerun-incomplete: true
 # The greedy scheduler: fast and deterministic for ~1000 independent jobs (the ILP one is slow).
 scheduler: greedy
 printshellcmds: true
+# Rules with a `run:` block (the figure specs, the report tables, the aggregate's manifest; each
+# writes a small file) run in a thread of this process. Without this, Snakemake spawns a new
+# Snakemake process for each such job, which re-imports Snakemake and its plugins and re-parses
+# the workflow: about 1-2 s each, and about 10 s on a machine where the SLURM client is installed
+# but no controller answers (the SLURM executor plugin asks `scontrol show config` at import and
+# waits for its timeout). The smoke config's figures and tables: 163 s -> 34 s on 2 cores
+# (docs/performance.md, "Workflow overhead"); the outputs are byte-identical either way. The heavy
+# work of every rule still runs in its own `eelpipe` process (shell).
+force-use-threads: true
 show-failed-logs: true
 # A diverged simulation exits 0 (its status is in the file), so a failing job is a real error:
 # stop at the first one.
