@@ -22,9 +22,10 @@ printshellcmds: true
 # Snakemake process for each such job, which re-imports Snakemake and its plugins and re-parses
 # the workflow: about 1-2 s each, and about 10 s on a machine where the SLURM client is installed
 # but no controller answers (the SLURM executor plugin asks `scontrol show config` at import and
-# waits for its timeout). The smoke config's figures and tables: 163 s -> 34 s on 2 cores
-# (docs/performance.md, "Workflow overhead"); the outputs are byte-identical either way. The heavy
-# work of every rule still runs in its own `eelpipe` process (shell).
+# waits for its timeout). The smoke config's figures and tables: 156 s -> 31 s on 2 cores, 50 s ->
+# 21 s without that wait (docs/performance.md, "Workflow overhead"); the outputs are
+# byte-identical either way. The heavy work of every rule still runs in its own `eelpipe` process
+# (shell).
 force-use-threads: true
 show-failed-logs: true
 # A diverged simulation exits 0 (its status is in the file), so a failing job is a real error:
