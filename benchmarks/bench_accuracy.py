@@ -35,11 +35,13 @@ compare steps and iterations (deterministic) more than the core seconds.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import time
 from multiprocessing import Pool
 from pathlib import Path
+from unittest import mock
 
 os.environ["OPENBLAS_NUM_THREADS"] = "1"
 os.environ["OMP_NUM_THREADS"] = "1"
@@ -63,6 +65,14 @@ VARIANTS: dict[str, tuple[dict[str, float], dict[str, float]]] = {
 BANDS = ((2.1e4, "soft"), (1.1e5, "mid"), (np.inf, "stiff"))
 
 
+def scaled_constants(module, factors: dict[str, float]):
+    """The module constants ``factors`` names multiplied by their factors while the context is
+    open, restored after (``unittest.mock.patch.multiple``; nothing for no factors)."""
+    if not factors:
+        return contextlib.nullcontext()
+    return mock.patch.multiple(module, **{n: getattr(module, n) * f for n, f in factors.items()})
+
+
 def band_of(E_Pa: float) -> str:
     return next(name for top, name in BANDS if E_Pa <= top)
 
@@ -75,19 +85,13 @@ def run_case(job: tuple[str, str, bool]) -> dict:
     from eelpipe.run import integrate
 
     factors, settings = VARIANTS[variant]
-    saved = {name: getattr(integrate, name) for name in factors}
-    try:
-        for name, factor in factors.items():
-            setattr(integrate, name, saved[name] * factor)
-        p = ModelParams().replace(**parse_case_id(cid)).replace(**settings)
-        if tight:
-            p = p.replace(**TIGHT)
+    p = ModelParams().replace(**parse_case_id(cid)).replace(**settings)
+    if tight:
+        p = p.replace(**TIGHT)
+    with scaled_constants(integrate, factors):
         t0 = time.process_time()
         res = integrate.simulate_case(p)
         core_s = time.process_time() - t0
-    finally:
-        for name, value in saved.items():
-            setattr(integrate, name, value)
     m = io.scalar_metrics(casedata.build_case(res))
     return {"case": cid, "status": res.status, "U": m.get("speed_BL_per_s", np.nan),
             "steps": res.stats["n_steps"], "iters": res.stats["n_newton_iter"],

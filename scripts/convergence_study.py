@@ -24,11 +24,13 @@ is the largest N. Runs from rest to the steady state; a tight f = 0.5 Hz run tak
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import json
 import os
 import random
 import time
+from unittest import mock
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -48,17 +50,11 @@ OLD_FLOORS = {"ATOL_VELOCITY_M_S": 1e-7, "ATOL_ANGULAR_VELOCITY_RAD_S": 1e-7}
 
 
 def run(case: str, label: str, floors: dict[str, float] | None = None, **kw) -> dict:
-    saved = {k: getattr(integrate, k) for k in (floors or {})}
-    for k, v in (floors or {}).items():
-        setattr(integrate, k, v)
-    try:
-        p = ModelParams().replace(**CASES.get(case, {}), **kw)
+    p = ModelParams().replace(**CASES.get(case, {}), **kw)
+    with mock.patch.multiple(integrate, **floors) if floors else contextlib.nullcontext():
         t0 = time.perf_counter()
         res = integrate.simulate_case(p)
         wall = time.perf_counter() - t0
-    finally:
-        for k, v in saved.items():
-            setattr(integrate, k, v)
     ds = casedata.build_dataset(res)
     row = {"case": case, "run": label, "status": res.status, "t_end_s": res.stats["t_end_s"],
            "steps": int(res.stats["n_steps"]), "wall_s": round(wall, 1),
