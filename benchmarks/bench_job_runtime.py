@@ -1,7 +1,7 @@
 """How long the full study's simulate jobs take against the time they request (SLURM `runtime`).
 
 Deals the full study's cases (tests/golden/study_cases.csv, the same 1127 ids as the workflow's
-full config) into the workflow's 64 ensemble jobs (eelpipe.run.cost.deal_cases, exactly the jobs of
+full config) into the workflow's 24 ensemble jobs (eelpipe.run.cost.deal_cases, exactly the jobs of
 `snakemake -n` on config/config.yaml from nothing), runs some of them one at a time with
 `eelpipe simulate-cases` into a scratch folder and prints, per job: its cases, frequencies, wall
 and CPU seconds (the job is single-threaded: on a node of its own its wall time is about its CPU
@@ -9,7 +9,7 @@ time; on a loaded machine the wall time is longer), the cost estimate (eelpipe.r
 and the request (eelpipe.run.cost.job_runtime_min) with its ratio to the measured CPU and wall time.
 Printed, never asserted (docs/cluster.md quotes a run).
 
-    python benchmarks/bench_job_runtime.py --jobs 0 8 13 20 26 32 39 47 55 63 [--tsv out.tsv]
+    python benchmarks/bench_job_runtime.py --jobs 0 3 6 9 12 15 18 21 23 [--tsv out.tsv]
 """
 
 from __future__ import annotations
@@ -28,13 +28,14 @@ from eelpipe.model.params import parse_case_id
 from eelpipe.run import cost
 
 ROOT = Path(__file__).resolve().parents[1]
-N_JOBS = 64  # config sim_jobs
+N_JOBS = 24  # config sim_jobs
 
 
 def full_study_jobs() -> list[list[str]]:
     with open(ROOT / "tests" / "golden" / "study_cases.csv", newline="") as fh:
         ids = [row["case_id"] for row in csv.DictReader(fh)]
-    return cost.deal_cases([(c, parse_case_id(c)["freq_Hz"]) for c in ids], N_JOBS)
+    axes = {c: parse_case_id(c) for c in ids}
+    return cost.deal_cases([(c, a["freq_Hz"], a["E_Pa"]) for c, a in axes.items()], N_JOBS)
 
 
 def run_job(ids: list[str], out_dir: Path) -> tuple[float, float]:
@@ -53,8 +54,8 @@ def run_job(ids: list[str], out_dir: Path) -> tuple[float, float]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--jobs", type=int, nargs="+", default=[0, 13, 26, 39, 63],
-                    help="job numbers (0-63) to run")
+    ap.add_argument("--jobs", type=int, nargs="+", default=[0, 6, 12, 18, 23],
+                    help=f"job numbers (0-{N_JOBS - 1}) to run")
     ap.add_argument("--tsv", type=Path, help="also write the rows to this TSV")
     args = ap.parse_args(argv)
     jobs = full_study_jobs()
@@ -66,10 +67,11 @@ def main(argv: list[str] | None = None) -> int:
         for j in args.jobs:
             ids = jobs[j]
             freqs = [parse_case_id(c)["freq_Hz"] for c in ids]
+            Es = [parse_case_id(c)["E_Pa"] for c in ids]
             wall, cpu = run_job(ids, Path(tmp) / f"sims{j:03d}")
-            req = cost.job_runtime_min(freqs)
+            req = cost.job_runtime_min(freqs, E_Pa=Es)
             row = [f"sims{j:03d}", len(ids), "/".join(f"{f:g}" for f in sorted(set(freqs))),
-                   f"{wall:.1f}", f"{cpu:.1f}", f"{cost.job_cost_core_s(freqs):.1f}", req,
+                   f"{wall:.1f}", f"{cpu:.1f}", f"{cost.job_cost_core_s(freqs, Es):.1f}", req,
                    f"{req * 60 / cpu:.2f}", f"{req * 60 / wall:.2f}"]
             rows.append(row)
             print("\t".join(map(str, row)), flush=True)

@@ -49,10 +49,10 @@ case_defaults:
 # Override any of them here, e.g. {muscle_model: caf_only}.
 sim_overrides: {}
 
-# Simulate jobs: the cases still to run are dealt into at most this many ensemble jobs by a hash
-# of the case id (a finished case is in no job, so adding a case runs only that case); 0 = one job
-# per case. See config/README.md.
-sim_jobs: 64
+# Simulate jobs: the cases still to run are dealt into at most this many ensemble jobs by
+# frequency and stiffness at about equal expected cost (a finished case is in no job, so adding a
+# case runs only that case); 0 = one job per case. See config/README.md.
+sim_jobs: 24
 
 grids:
   # Fig 3: muscle force over one activation cycle (muscle model alone, no simulation).

@@ -42,26 +42,68 @@ def test_job_runtime_margin_minimum_and_attempt():
         cost.job_runtime_min(freqs, attempt=0)
 
 
+#: the full config's sim_jobs (config/config.yaml; the schema's default)
+FULL_STUDY_SIM_JOBS = 24
+
+
 def _full_study_jobs() -> list[list[str]]:
     """The full study's cases (tests/golden/study_cases.csv, the full config's 1127 ids) dealt
-    into the workflow's 64 jobs (cost.deal_cases, as workflow/rules/common.smk from nothing)."""
+    into the workflow's jobs (cost.deal_cases, as workflow/rules/common.smk from nothing)."""
     with open(ROOT / "tests" / "golden" / "study_cases.csv", newline="") as fh:
         ids = [row["case_id"] for row in csv.DictReader(fh)]
     assert len(ids) > 1000
-    return cost.deal_cases([(c, parse_case_id(c)["freq_Hz"]) for c in ids], 64)
+    axes = {c: parse_case_id(c) for c in ids}
+    return cost.deal_cases([(c, a["freq_Hz"], a["E_Pa"]) for c, a in axes.items()],
+                           FULL_STUDY_SIM_JOBS)
 
 
 def _freqs(ids):
     return [parse_case_id(c)["freq_Hz"] for c in ids]
 
 
+def _stiffnesses(ids):
+    return [parse_case_id(c)["E_Pa"] for c in ids]
+
+
+def _request_min(ids, attempt=1):
+    return cost.job_runtime_min(_freqs(ids), attempt, E_Pa=_stiffnesses(ids))
+
+
+def test_full_config_deals_into_the_configured_number_of_jobs():
+    import yaml
+
+    with open(ROOT / "config" / "config.yaml") as fh:
+        assert yaml.safe_load(fh)["sim_jobs"] == FULL_STUDY_SIM_JOBS
+    assert len(_full_study_jobs()) == FULL_STUDY_SIM_JOBS
+
+
 def test_full_study_jobs_ask_for_minutes_not_hours():
-    """Every full-study job asks for a minute or two (the old fixed request was 225 min) and at
+    """Every full-study job asks for a few minutes (the old fixed request was 225 min) and at
     least its expected cost with the margin."""
     for ids in _full_study_jobs():
-        minutes = cost.job_runtime_min(_freqs(ids))
-        assert cost.MIN_RUNTIME_MIN <= minutes <= 2
-        assert minutes * 60 >= cost.RUNTIME_MARGIN * cost.job_cost_core_s(_freqs(ids))
+        minutes = _request_min(ids)
+        assert cost.MIN_RUNTIME_MIN <= minutes <= 5
+        assert minutes * 60 >= cost.RUNTIME_MARGIN * cost.job_cost_core_s(_freqs(ids),
+                                                                          _stiffnesses(ids))
+
+
+def test_stiffness_factor_is_the_measured_fit_interpolated_in_log_E_and_held():
+    for lg, fac in cost.STIFFNESS_COST_FACTOR.items():
+        assert cost.stiffness_cost_factor(10.0 ** lg) == pytest.approx(fac)
+    lo, hi = cost.STIFFNESS_COST_FACTOR[4.0], cost.STIFFNESS_COST_FACTOR[4.5]
+    assert cost.stiffness_cost_factor(10.0 ** 4.25) == pytest.approx((lo + hi) / 2)
+    assert cost.stiffness_cost_factor(10.0) == cost.STIFFNESS_COST_FACTOR[3.0]
+    assert cost.stiffness_cost_factor(1e9) == cost.STIFFNESS_COST_FACTOR[6.0]
+    # stiffer bodies cost more, and the factor multiplies the frequency's mean
+    facs = [cost.STIFFNESS_COST_FACTOR[k] for k in sorted(cost.STIFFNESS_COST_FACTOR)]
+    assert facs == sorted(facs)
+    assert cost.case_cost_core_s(2.0, 1e6) == pytest.approx(
+        cost.case_cost_core_s(2.0) * cost.STIFFNESS_COST_FACTOR[6.0])
+    for bad in (0.0, -1.0, math.nan):
+        with pytest.raises(ValueError, match="E_Pa"):
+            cost.case_cost_core_s(2.0, bad)
+    with pytest.raises(ValueError, match="stiffnesses"):
+        cost.job_cost_core_s([1.0, 2.0], [1e4])
 
 
 def test_requests_are_within_3x_of_the_measured_job_times():
@@ -79,9 +121,9 @@ def test_requests_are_within_3x_of_the_measured_job_times():
         assert len(ids) == int(row["cases"]), row          # the same job as measured
         assert "/".join(f"{f:g}" for f in sorted(set(_freqs(ids)))) == row["freqs_Hz"]
         cpu_s = float(row["cpu_s"])
-        request_s = 60 * cost.job_runtime_min(_freqs(ids))
+        request_s = 60 * _request_min(ids)
         assert 1.25 * cpu_s <= request_s <= 3 * cpu_s, (row["job"], request_s, cpu_s)
-        assert 60 * cost.job_runtime_min(_freqs(ids), attempt=2) >= 2.5 * cpu_s
+        assert 60 * _request_min(ids, attempt=2) >= 2.5 * cpu_s
 
 
 @pytest.mark.workflow
@@ -106,7 +148,7 @@ def test_simulate_rules_request_the_cost_and_set_hdf5_locking(tmp_path, workflow
         command = command.strip().removeprefix("Shell command:").strip()
         assert command.startswith("HDF5_USE_FILE_LOCKING=FALSE eelpipe simulate-cases"), command
         ids = command.split("simulate-cases ")[1].split(" --")[0].split()
-        assert runtime == cost.job_runtime_min([parse_case_id(c)["freq_Hz"] for c in ids])
+        assert runtime == _request_min(ids)
         job_freqs[block.split(":")[0].strip()] = [parse_case_id(c)["freq_Hz"] for c in ids]
     # the jobs are dealt by frequency (cost.deal_cases): in job order, no two interleave
     ordered = [job_freqs[k] for k in sorted(job_freqs)]
@@ -154,6 +196,34 @@ def test_deal_cases_keeps_frequencies_together_and_balances_the_cost():
     biggest_case = max(case_cost_core_s(f) for _c, f in cases)
     assert max(cost) <= share + biggest_case
     assert min(cost) >= share - biggest_case
+
+
+def test_deal_cases_groups_stiffnesses_within_a_frequency():
+    """With stiffnesses, a frequency's cases are cut in order of E: the jobs of one frequency
+    hold disjoint, increasing ranges of E, and each job's expected cost (E included) is within
+    one case of the share."""
+    import random
+
+    from eelpipe.run.cost import case_cost_core_s, deal_cases
+
+    rng = random.Random(5)
+    cases = [(f"E{E}_D0.0{i % 9 + 1}_f{f:g}_c{i}", f, float(E))
+             for i, (f, E) in enumerate((rng.choice([1.0, 3.0]), rng.choice([1e3, 1e4, 1e5, 1e6]))
+                                        for _ in range(200))]
+    axes = {c: (f, E) for c, f, E in cases}
+    jobs = deal_cases(cases, 8)
+    for a, b in itertools.pairwise(jobs):
+        fa, fb = max(axes[c][0] for c in a), min(axes[c][0] for c in b)
+        assert fa <= fb
+        if {axes[c][0] for c in a} == {axes[c][0] for c in b} == {fa}:
+            assert max(axes[c][1] for c in a) <= min(axes[c][1] for c in b)
+    costs = [sum(case_cost_core_s(*axes[c]) for c in j) for j in jobs]
+    share = sum(costs) / len(jobs)
+    biggest = max(case_cost_core_s(f, E) for _c, f, E in cases)
+    assert max(costs) <= share + biggest and min(costs) >= share - biggest
+    # the stiff jobs hold fewer cases than the soft ones of the same frequency
+    first_f = [j for j in jobs if {axes[c][0] for c in j} == {1.0}]
+    assert len(first_f) >= 2 and len(first_f[0]) > len(first_f[-1])
 
 
 def test_deal_cases_small_inputs_and_bad_job_counts():

@@ -284,8 +284,8 @@ def test_full_config_dry_run_counts_unique_cases(wf):
     cases = simulated_cases(out)
     assert len(cases) == len(set(cases)) == n_expected        # every case once
     assert set(cases) == expected_cases(config)
-    # dealt into at most sim_jobs (64) ensemble jobs
-    assert "simulate" not in counts and simulate_jobs(counts) <= 64
+    # dealt into at most sim_jobs ensemble jobs
+    assert "simulate" not in counts and simulate_jobs(counts) <= config["sim_jobs"]
     assert 1000 <= n_expected <= 1500
     assert counts["aggregate"] == 1 and counts["all"] == 1 and counts["claims"] == 1
     for name in TARGETS:

@@ -297,7 +297,8 @@ SIM_SHELL_ENV = "HDF5_USE_FILE_LOCKING=FALSE"
 
 def sim_runtime_min(cases):
     """``resources: runtime`` (minutes, `sbatch -t`) of a simulate job with these case ids: the
-    measured per-case cost at each case's frequency, in whole minutes (eelpipe.run.cost.job_runtime_min),
+    measured per-case cost at each case's frequency and stiffness, in whole minutes
+    (eelpipe.run.cost.job_runtime_min),
     times the attempt. ``cases`` is a list of ids (or of case paths, results/cases[/p<key>]/<id>.nc)
     or a function of the wildcards."""
 
@@ -306,24 +307,29 @@ def sim_runtime_min(cases):
 
         ids = cases(wildcards) if callable(cases) else cases
         ids = [os.path.basename(c).removesuffix(".nc") for c in ids]
-        return job_runtime_min([parse_case_id(c)["freq_Hz"] for c in ids], attempt)
+        axes = [parse_case_id(c) for c in ids]
+        return job_runtime_min(
+            [a["freq_Hz"] for a in axes], attempt, E_Pa=[a["E_Pa"] for a in axes]
+        )
 
     return _runtime
 
 
 # ---- simulate jobs: the cases still to run dealt into config["sim_jobs"] ensemble jobs ----------
-SIM_JOBS = int(config.get("sim_jobs", 64))
+SIM_JOBS = int(config.get("sim_jobs", 24))
 
 
 def sim_jobs_of(ids):
-    """Case id -> its ensemble job number: the set's cases dealt by frequency into sim_jobs jobs
-    of about equal expected cost (eelpipe.run.cost.deal_cases; one or two frequencies per job, so a
-    job builds few calcium tables and its cases finish together). Dealt over ALL the set's cases,
+    """Case id -> its ensemble job number: the set's cases dealt by frequency, then stiffness,
+    into sim_jobs jobs of about equal expected cost (eelpipe.run.cost.deal_cases; one or two
+    frequencies per job, so a job builds few calcium tables, and neighbouring stiffnesses, so its
+    cases take similar numbers of steps and finish together). Dealt over ALL the set's cases,
     not only those still to run, so that a job is the same whenever the workflow is parsed again
     (e.g. inside a cluster job) while other cases finish."""
     from eelpipe.run.cost import deal_cases
 
-    jobs = deal_cases([(c, parse_case_id(c)["freq_Hz"]) for c in ids], SIM_JOBS)
+    axes = {c: parse_case_id(c) for c in ids}
+    jobs = deal_cases([(c, a["freq_Hz"], a["E_Pa"]) for c, a in axes.items()], SIM_JOBS)
     return {c: j for j, chunk in enumerate(jobs) for c in chunk}
 
 

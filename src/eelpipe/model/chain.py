@@ -54,6 +54,15 @@ def scatter_D(X: Array) -> Array:
     return out
 
 
+def add_scatter_D(out: Array, X: Array) -> None:
+    """``out += X D`` in place, for X (..., m, N-1) and out (..., m, N): the same numbers as
+    ``out += scatter_D(X)`` (each column gets X_{j-1} - X_j in one addition) without its two
+    temporaries of out's size."""
+    out[..., 0] -= X[..., 0]
+    out[..., 1:-1] += X[..., :-1] - X[..., 1:]
+    out[..., -1] += X[..., -1]
+
+
 # ---- the physics, once ------------------------------------------------------------------------
 def strains(psi: Array, psid: Array, w: Array, two_w_h: Array, link_m: float,
             ) -> tuple[Array, Array, Array, Array, Array, Array]:
@@ -416,6 +425,8 @@ class ChainEnsemble:
             stacked[key] = arr.reshape(self.K, 1, *arr.shape[1:])          # (K, 1, ...)
         self._consts = stacked
         self._cache: dict[bytes, dict[str, Any]] = {}
+        #: S -> (times (K, S), CaF (K, S, 2 n_act)) of each case's last :meth:`caf` call
+        self._caf_memo: dict[int, tuple[Array, Array]] = {}
         # calcium: one flat table of every case's Hermite coefficients
         tables = [ch.calcium for ch in chains]
         self._tables = tables
@@ -448,17 +459,38 @@ class ChainEnsemble:
         return c
 
     def caf(self, t: Array, idx: Array | None, c: dict[str, Any]) -> Array:
-        """CaF (K, S, 2 n_act) of every muscle at times ``t`` (K, S) (§3.2)."""
+        """CaF (K, S, 2 n_act) of every muscle at times ``t`` (K, S) (§3.2).
+
+        The last values of each case are kept, per number of time points S: the Newton
+        iterations of a step evaluate the same stage times again (right-hand side and stage
+        system), and a case whose times are those of its last call gets its kept row. The
+        arithmetic is elementwise, so a row is the same whether computed alone, in a batch or
+        kept."""
         if not self._calcium_stacked:
             ids = range(self.K) if idx is None else idx
             return np.stack([np.broadcast_to(self._tables[i].caf_value(t[j]),
                                              (t.shape[1], 2 * self.n_act))
                              for j, i in enumerate(ids)])
-        # the same arithmetic as CalciumTable._coefficients, per case
-        x = (c["cal_f"] * t[..., None] + c["cal_offset"]) * self._npc
-        idx_tab, tt = mus.table_position(x, c["cal_n_tab"], self._npc, c["cal_row0"])
-        c0, c1, c2, c3 = self._coef[:, idx_tab]
-        return ((c3 * tt + c2) * tt + c1) * tt + c0
+        ids = np.arange(self.K) if idx is None else np.asarray(idx, dtype=np.int64)
+        memo = self._caf_memo.get(t.shape[1])
+        if memo is None:
+            memo = (np.full((self.K, t.shape[1]), np.nan),
+                    np.zeros((self.K, t.shape[1], 2 * self.n_act)))
+            self._caf_memo[t.shape[1]] = memo
+        t_kept, caf_kept = memo
+        miss = ~np.all(t_kept[ids] == t, axis=1)
+        out = caf_kept[ids]
+        if miss.any():
+            rows = np.nonzero(miss)[0]
+            # the same arithmetic as CalciumTable._coefficients, per case
+            x = (c["cal_f"][rows] * t[rows, :, None] + c["cal_offset"][rows]) * self._npc
+            idx_tab, tt = mus.table_position(x, c["cal_n_tab"][rows], self._npc,
+                                             c["cal_row0"][rows])
+            c0, c1, c2, c3 = self._coef[:, idx_tab]
+            out[rows] = ((c3 * tt + c2) * tt + c1) * tt + c0
+            t_kept[ids[rows]] = t[rows]
+            caf_kept[ids[rows]] = out[rows]
+        return out
 
     # ---- the right-hand side (§1.5 reduced equations, §1.3 moments, §3 muscles, §2 water) ------
     def rhs(self, t: Array, Y: Array, idx: Array | None = None) -> Array:

@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..util.linalg import lu_factor_each, lu_solve_each
-from .chain import ChainEnsemble, scatter_D
+from .chain import ChainEnsemble, add_scatter_D
 
 Array = NDArray[np.float64]
 
@@ -63,13 +63,13 @@ class StageNewton:
         W_vv = -J["J_vv"].copy()
         W_vv[:, np.arange(nq), np.arange(nq)] += c[:, None]
         S = cc * W_vv
-        S[:, :, 2:] += scatter_D(J["MD"] * J["dM_dpsi"][:, None, :])
+        add_scatter_D(S[:, :, 2:], J["MD"] * J["dM_dpsi"][:, None, :])
         out: dict[str, Any] = {"c": c, "W_vv": W_vv}
         if self.hill:
             W_vl = J["MD"][:, :, self.jidx] * J["dMj_dlc"][:, None, :]     # -J_vl
             w_ll = c[:, None] - J["dvc_dlc"]
             X = self._joints(W_vl / w_ll[:, None, :] * J["dvc_dpsi"][:, None, :])
-            S[:, :, 2:] += scatter_D(X)
+            add_scatter_D(S[:, :, 2:], X)
             out.update({"W_vl": W_vl, "w_ll": w_ll, "g": J["dvc_dpsi"]})
         out["lu"] = lu_factor_each(S)
         return out
@@ -115,11 +115,14 @@ class StageNewton:
             cdiag[..., self.active] += w[..., :n] + w[..., n:]
             out.update({"K": Kinv, "e": e, "g": g})
         # S_ij = (Ah Ah)_ij I - Ah_ij J_vv + M^-1 D^T diag(c_ij) D  (coordinates q, 3 stages)
-        S = -Ah[:, :, :, None, None] * J["J_vv"][:, None, None]        # (k, 3, 3, nq, nq)
-        S[:, :, :, np.arange(nq), np.arange(nq)] += (Ah @ Ah)[:, :, :, None]
-        S[..., 2:] += scatter_D(J["MD"][:, None, None] * cdiag[:, :, :, None, :])
-        S = S.transpose(0, 1, 3, 2, 4).reshape(n_batch, 3 * nq, 3 * nq)
-        out["lu"] = lu_factor_each(S)
+        # assembled in place in the layout of the LU, (k, 3 stages, nq, 3 stages, nq), through
+        # the (k, i, j, nq, nq) view of it
+        S = np.empty((n_batch, 3, nq, 3, nq))
+        Sij = S.transpose(0, 1, 3, 2, 4)
+        np.multiply(-Ah[:, :, :, None, None], J["J_vv"][:, None, None], out=Sij)
+        Sij[:, :, :, np.arange(nq), np.arange(nq)] += (Ah @ Ah)[:, :, :, None]
+        add_scatter_D(Sij[..., 2:], J["MD"][:, None, None] * cdiag[:, :, :, None, :])
+        out["lu"] = lu_factor_each(S.reshape(n_batch, 3 * nq, 3 * nq))
         return out
 
     def stage_solve(self, s: dict[str, Any], R: Array) -> Array:

@@ -1,13 +1,15 @@
-"""What simulations cost: the measured core-seconds per case, for the scheduler's time requests
-of the simulate jobs (workflow/rules/simulate.smk) and the ETA of ``eelpipe progress``.
+"""What simulations cost: the measured core-seconds per case, for dealing cases into ensemble
+jobs, for the scheduler's time requests of the simulate jobs (workflow/rules/simulate.smk) and for
+the ETA of ``eelpipe progress``.
 
 The numbers are measurements, not a model of the solver: the mean core-seconds per case at each
 activation frequency of the MODEL_VERSION 8 full run (``config/config.yaml``, 1127 cases in 64
 ensemble jobs, 2026-12-18, 2 cores; each case file's ``wall_time_s``, its share of its
-single-threaded ensemble job), and the fixed cost of one job (start-up, imports, calcium tables:
-the job's benchmark wall time minus its cases' shares, at most 8 s). Remeasure them when a
-MODEL_VERSION changes the run length (``eelpipe progress`` prints the per-frequency means of any
-``results/``).
+single-threaded ensemble job), the relative cost of a body of stiffness E at a given frequency
+(its steps against the mean of its frequency, the full run of 2026-12-20), and the fixed cost of
+one job (start-up, imports, calcium tables: the job's benchmark wall time minus its cases'
+shares, at most 8 s). Remeasure them when a MODEL_VERSION changes the run length (``eelpipe
+progress`` prints the per-frequency means of any ``results/``).
 """
 
 from __future__ import annotations
@@ -21,6 +23,12 @@ MEASURED_CASE_CORE_S: dict[float, float] = {
     0.5: 3.80, 1.0: 1.60, 1.5: 1.16, 2.0: 1.44, 2.5: 2.08,
     3.0: 2.02, 3.5: 3.46, 4.0: 3.17, 4.5: 3.73, 5.0: 3.34,
 }
+#: log10(E_Pa) -> steps of a case against the mean of its frequency: least-squares hat-function
+#: fit to the 1127 cases of the MODEL_VERSION 8 full run (2026-12-20; R^2 = 0.75). Stiff bodies
+#: take 5x the steps of soft ones: the link angular velocities' tolerance floor sets their steps.
+STIFFNESS_COST_FACTOR: dict[float, float] = {
+    3.0: 0.37, 3.5: 0.39, 4.0: 0.45, 4.5: 0.67, 5.0: 1.00, 5.5: 1.40, 6.0: 2.06,
+}
 #: fixed seconds of one simulate job beyond its cases (measured at most 8 s)
 JOB_OVERHEAD_S = 10.0
 #: request = margin x estimate, rounded up to whole minutes. 1: the estimate already holds the
@@ -33,63 +41,95 @@ RUNTIME_MARGIN = 1.0
 MIN_RUNTIME_MIN = 1
 
 
-def case_cost_core_s(freq_Hz: float) -> float:
-    """Expected core-seconds of one case at ``freq_Hz``: the measured mean, linearly interpolated
-    between the measured frequencies and held constant beyond them."""
-    f = float(freq_Hz)
-    if not math.isfinite(f) or f <= 0:
-        raise ValueError(f"freq_Hz must be a positive number, got {freq_Hz!r}")
-    xs = sorted(MEASURED_CASE_CORE_S)
-    if f <= xs[0]:
-        return MEASURED_CASE_CORE_S[xs[0]]
-    if f >= xs[-1]:
-        return MEASURED_CASE_CORE_S[xs[-1]]
+def _interpolate_held(table: dict[float, float], x: float) -> float:
+    """``table`` linearly interpolated at ``x``, held constant beyond its first and last keys."""
+    xs = sorted(table)
+    if x <= xs[0]:
+        return table[xs[0]]
+    if x >= xs[-1]:
+        return table[xs[-1]]
     for lo, hi in itertools.pairwise(xs):
-        if lo <= f <= hi:
-            w = (f - lo) / (hi - lo)
-            return (1 - w) * MEASURED_CASE_CORE_S[lo] + w * MEASURED_CASE_CORE_S[hi]
+        if lo <= x <= hi:
+            w = (x - lo) / (hi - lo)
+            return (1 - w) * table[lo] + w * table[hi]
     raise AssertionError("unreachable")  # pragma: no cover
 
 
-def job_cost_core_s(freqs_Hz: Iterable[float]) -> float:
+def stiffness_cost_factor(E_Pa: float) -> float:
+    """Relative cost of a body of stiffness ``E_Pa`` against the mean case of its frequency
+    (:data:`STIFFNESS_COST_FACTOR`, linear in log10 E, held beyond 1 kPa and 1 MPa)."""
+    E = float(E_Pa)
+    if not math.isfinite(E) or E <= 0:
+        raise ValueError(f"E_Pa must be a positive number, got {E_Pa!r}")
+    return _interpolate_held(STIFFNESS_COST_FACTOR, math.log10(E))
+
+
+def case_cost_core_s(freq_Hz: float, E_Pa: float | None = None) -> float:
+    """Expected core-seconds of one case at ``freq_Hz``: the measured mean, linearly interpolated
+    between the measured frequencies and held constant beyond them; with ``E_Pa``, times the
+    body's :func:`stiffness_cost_factor`."""
+    f = float(freq_Hz)
+    if not math.isfinite(f) or f <= 0:
+        raise ValueError(f"freq_Hz must be a positive number, got {freq_Hz!r}")
+    mean = _interpolate_held(MEASURED_CASE_CORE_S, f)
+    return mean if E_Pa is None else mean * stiffness_cost_factor(E_Pa)
+
+
+def _case_costs(freqs_Hz: Iterable[float], E_Pa: Iterable[float] | None) -> list[float]:
+    freqs = list(freqs_Hz)
+    if E_Pa is None:
+        return [case_cost_core_s(f) for f in freqs]
+    Es = list(E_Pa)
+    if len(Es) != len(freqs):
+        raise ValueError(f"{len(freqs)} frequencies but {len(Es)} stiffnesses")
+    return [case_cost_core_s(f, E) for f, E in zip(freqs, Es, strict=True)]
+
+
+def job_cost_core_s(freqs_Hz: Iterable[float], E_Pa: Iterable[float] | None = None) -> float:
     """Expected core-seconds of one simulate job with one case per frequency in ``freqs_Hz``
-    (its fixed cost included)."""
-    return JOB_OVERHEAD_S + sum(case_cost_core_s(f) for f in freqs_Hz)
+    (and, if given, per stiffness in ``E_Pa``, in the same order), its fixed cost included."""
+    return JOB_OVERHEAD_S + sum(_case_costs(freqs_Hz, E_Pa))
 
 
 def job_runtime_min(freqs_Hz: Iterable[float], attempt: int = 1, *,
-                    margin: float = RUNTIME_MARGIN, minimum_min: int = MIN_RUNTIME_MIN) -> int:
+                    E_Pa: Iterable[float] | None = None, margin: float = RUNTIME_MARGIN,
+                    minimum_min: int = MIN_RUNTIME_MIN) -> int:
     """The time limit (whole minutes) to request for one simulate job: ``margin`` x its expected
     cost (:func:`job_cost_core_s`; the job is single-threaded, so core-seconds are seconds), at
     least ``minimum_min``, times ``attempt`` (a retried job gets twice the time, and so on)."""
     if attempt < 1:
         raise ValueError(f"attempt must be >= 1, got {attempt}")
-    estimate_min = margin * job_cost_core_s(freqs_Hz) / 60.0
+    estimate_min = margin * job_cost_core_s(freqs_Hz, E_Pa) / 60.0
     return max(minimum_min, math.ceil(estimate_min)) * int(attempt)
 
 
-def deal_cases(cases: Iterable[tuple[str, float]], n_jobs: int) -> list[list[str]]:
+def deal_cases(cases: Iterable[tuple[str, float] | tuple[str, float, float]], n_jobs: int,
+               ) -> list[list[str]]:
     """Deal cases into at most ``n_jobs`` ensemble jobs of about equal expected cost, each holding
-    neighbouring frequencies.
+    neighbouring frequencies and, within a frequency, neighbouring stiffnesses.
 
-    ``cases`` are (case id, freq_Hz) pairs. They are sorted by frequency, then id, and cut into
-    contiguous runs, a new job starting once the current one holds its share of the total
-    expected cost (:func:`case_cost_core_s`). A job of one or two frequencies builds one or two
-    calcium tables instead of one per frequency of the study, and its cases take similar times,
-    so the ensemble does not run on with a few stragglers. Which job a case lands in does not
+    ``cases`` are (case id, freq_Hz) or (case id, freq_Hz, E_Pa) tuples. They are sorted by
+    frequency, stiffness (when given), then id, and cut into contiguous runs, a new job starting
+    once the current one holds its share of the total expected cost (:func:`case_cost_core_s`).
+    A job of one or two frequencies builds one or two calcium tables instead of one per
+    frequency of the study, and cases of similar frequency and stiffness take similar numbers
+    of steps, so the ensemble does not run on with a few stragglers (the per-step cost of an
+    ensemble falls with the number of cases it still holds). Which job a case lands in does not
     change its numbers (an ensemble member's numbers are those it gets alone) and, with the
     workflow planning only the cases still to run, does not make a finished case rerun.
     Deterministic: the same cases give the same jobs. Returns the jobs' case ids (none empty)."""
     if n_jobs < 1:
         raise ValueError(f"n_jobs must be >= 1, got {n_jobs}")
-    order = sorted(((float(f), str(c)) for c, f in cases))
+    # (frequency, has a stiffness, stiffness, id): cases without E sort before those with it
+    order = sorted((float(c[1]), len(c) > 2, float(c[2]) if len(c) > 2 else 0.0, str(c[0]))
+                   for c in cases)
     if not order:
         return []
-    costs = [case_cost_core_s(f) for f, _c in order]
+    costs = [case_cost_core_s(f, E if has_E else None) for f, has_E, E, _c in order]
     share = sum(costs) / n_jobs
     jobs: list[list[str]] = [[]]
     acc = 0.0
-    for (_f, cid), cost in zip(order, costs, strict=True):
+    for (_f, _has_E, _E, cid), cost in zip(order, costs, strict=True):
         if jobs[-1] and acc + 0.5 * cost > share * len(jobs) and len(jobs) < n_jobs:
             jobs.append([])
         jobs[-1].append(cid)
