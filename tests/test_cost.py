@@ -33,11 +33,15 @@ def test_case_cost_is_the_measured_mean_interpolated_and_held():
 def test_job_runtime_margin_minimum_and_attempt():
     assert cost.job_cost_core_s([]) == cost.JOB_OVERHEAD_S
     assert cost.job_runtime_min([1.0]) == cost.MIN_RUNTIME_MIN == 1     # tiny job: the floor
-    freqs = [0.5] * 100                                                 # 10 + 380 core-s
-    expected = math.ceil(cost.RUNTIME_MARGIN * (cost.JOB_OVERHEAD_S + 100 * 3.80) / 60.0)
-    assert cost.job_runtime_min(freqs) == expected == 7
+    freqs = [0.5] * 100                                                 # 10 + 215 core-s
+    expected = math.ceil(cost.RUNTIME_MARGIN * (cost.JOB_OVERHEAD_S + 100 * 2.15) / 60.0)
+    assert cost.job_runtime_min(freqs) == expected == 4
     assert cost.job_runtime_min(freqs, attempt=2) == 2 * expected
-    assert cost.job_runtime_min(freqs, margin=3.0, minimum_min=3) == math.ceil(3 * 390 / 60)
+    assert cost.job_runtime_min(freqs, margin=3.0, minimum_min=3) == math.ceil(3 * 225 / 60)
+    # with stiffnesses: the same frequencies, each case times its stiffness factor
+    stiff = cost.job_cost_core_s(freqs, [1e6] * 100)
+    assert stiff == pytest.approx(cost.JOB_OVERHEAD_S + 100 * 2.15 * cost.STIFFNESS_COST_FACTOR[6.0])
+    assert cost.job_runtime_min(freqs, E_Pa=[1e6] * 100) == math.ceil(stiff / 60.0)
     with pytest.raises(ValueError, match="attempt"):
         cost.job_runtime_min(freqs, attempt=0)
 

@@ -17,6 +17,11 @@ from .chain import ChainEnsemble, add_scatter_D
 
 Array = NDArray[np.float64]
 
+#: cases per chunk of the stage systems' assembly and LU (StageNewton.stage_system): 8 cases'
+#: (3 nq)^2 systems (N = 40: 1 MB) stay in the cache between the two; the whole batch at once
+#: (e.g. 54 cases, 7 MB) took 1.4x as long on the 2-core test machine (2026-12-20)
+STAGE_CHUNK = 8
+
 
 class StageNewton:
     """Newton linear algebra of Radau IIA for the chain
@@ -114,16 +119,28 @@ class StageNewton:
             w = e[:, :, None, :] * np.moveaxis(Kinv, 1, -1) * g[:, None, :, :]   # (k,3,3,2n)
             cdiag[..., self.active] += w[..., :n] + w[..., n:]
             out.update({"K": Kinv, "e": e, "g": g})
+        # the (3 nq)^2 systems, a few cases at a time: each chunk's matrices stay in the cache
+        # from their assembly to their LU (one case's numbers do not depend on its chunk)
+        out["lu"] = [lu for a in range(0, n_batch, STAGE_CHUNK)
+                     for lu in self._stage_lu(Ah[a:a + STAGE_CHUNK], J["J_vv"][a:a + STAGE_CHUNK],
+                                              J["MD"][a:a + STAGE_CHUNK],
+                                              cdiag[a:a + STAGE_CHUNK])]
+        return out
+
+    def _stage_lu(self, Ah: Array, J_vv: Array, MD: Array, cdiag: Array,
+                  ) -> list[tuple[Array, Array]]:
+        """LU factors of the stage systems of k cases: ``Ah`` (k, 3, 3), ``J_vv`` (k, nq, nq),
+        ``MD`` (k, nq, N-1), ``cdiag`` (k, 3, 3, N-1) the joint stiffness terms per stage pair."""
+        nq, n_batch = self.nq, Ah.shape[0]
         # S_ij = (Ah Ah)_ij I - Ah_ij J_vv + M^-1 D^T diag(c_ij) D  (coordinates q, 3 stages)
         # assembled in place in the layout of the LU, (k, 3 stages, nq, 3 stages, nq), through
         # the (k, i, j, nq, nq) view of it
         S = np.empty((n_batch, 3, nq, 3, nq))
         Sij = S.transpose(0, 1, 3, 2, 4)
-        np.multiply(-Ah[:, :, :, None, None], J["J_vv"][:, None, None], out=Sij)
+        np.multiply(-Ah[:, :, :, None, None], J_vv[:, None, None], out=Sij)
         Sij[:, :, :, np.arange(nq), np.arange(nq)] += (Ah @ Ah)[:, :, :, None]
-        add_scatter_D(Sij[..., 2:], J["MD"][:, None, None] * cdiag[:, :, :, None, :])
-        out["lu"] = lu_factor_each(S.reshape(n_batch, 3 * nq, 3 * nq))
-        return out
+        add_scatter_D(Sij[..., 2:], MD[:, None, None] * cdiag[:, :, :, None, :])
+        return lu_factor_each(S.reshape(n_batch, 3 * nq, 3 * nq))
 
     def stage_solve(self, s: dict[str, Any], R: Array) -> Array:
         nq, i_lc, i_en = self.nq, self.i_lc, self.i_en

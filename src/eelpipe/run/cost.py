@@ -2,14 +2,15 @@
 jobs, for the scheduler's time requests of the simulate jobs (workflow/rules/simulate.smk) and for
 the ETA of ``eelpipe progress``.
 
-The numbers are measurements, not a model of the solver: the mean core-seconds per case at each
-activation frequency of the MODEL_VERSION 8 full run (``config/config.yaml``, 1127 cases in 64
-ensemble jobs, 2026-12-18, 2 cores; each case file's ``wall_time_s``, its share of its
-single-threaded ensemble job), the relative cost of a body of stiffness E at a given frequency
-(its steps against the mean of its frequency, the full run of 2026-12-20), and the fixed cost of
-one job (start-up, imports, calcium tables: the job's benchmark wall time minus its cases'
-shares, at most 8 s). Remeasure them when a MODEL_VERSION changes the run length (``eelpipe
-progress`` prints the per-frequency means of any ``results/``).
+The numbers are measurements, not a model of the solver, from the MODEL_VERSION 8 full run of
+2026-12-20 (``config/config.yaml`` from nothing, 1127 cases in 24 ensemble jobs dealt by
+frequency and stiffness, 2 cores, two jobs at a time): each case file's ``wall_time_s`` (its share
+of its single-threaded ensemble job's integration time), averaged per activation frequency; the
+relative cost of a body of stiffness E against the mean case of its frequency (a fit to those
+shares); and the fixed cost of one job beyond its cases' shares (start-up, imports, calcium
+tables, writing the case files: 1.7 s plus about 0.1 s per case there). Remeasure them when a
+MODEL_VERSION or the job shape changes the cost (``eelpipe progress`` prints the per-frequency
+means of any ``results/``).
 """
 
 from __future__ import annotations
@@ -18,24 +19,25 @@ import itertools
 import math
 from collections.abc import Iterable
 
-#: activation frequency (Hz) -> mean core-seconds per case, MODEL_VERSION 8 full run
+#: activation frequency (Hz) -> mean core-seconds per case, MODEL_VERSION 8 full run (24 jobs)
 MEASURED_CASE_CORE_S: dict[float, float] = {
-    0.5: 3.80, 1.0: 1.60, 1.5: 1.16, 2.0: 1.44, 2.5: 2.08,
-    3.0: 2.02, 3.5: 3.46, 4.0: 3.17, 4.5: 3.73, 5.0: 3.34,
+    0.5: 2.15, 1.0: 0.90, 1.5: 0.64, 2.0: 0.77, 2.5: 0.91,
+    3.0: 1.01, 3.5: 1.65, 4.0: 1.47, 4.5: 1.54, 5.0: 1.36,
 }
-#: log10(E_Pa) -> steps of a case against the mean of its frequency: least-squares hat-function
-#: fit to the 1127 cases of the MODEL_VERSION 8 full run (2026-12-20; R^2 = 0.75). Stiff bodies
-#: take 5x the steps of soft ones: the link angular velocities' tolerance floor sets their steps.
+#: log10(E_Pa) -> cost of a case against the mean of its frequency: least-squares hat-function
+#: fit to the same run's per-case shares (R^2 = 0.61). Stiff bodies cost 5x soft ones: the link
+#: angular velocities' tolerance floor sets their steps (docs/model-choices.md §12.1).
 STIFFNESS_COST_FACTOR: dict[float, float] = {
-    3.0: 0.37, 3.5: 0.39, 4.0: 0.45, 4.5: 0.67, 5.0: 1.00, 5.5: 1.40, 6.0: 2.06,
+    3.0: 0.42, 3.5: 0.44, 4.0: 0.48, 4.5: 0.70, 5.0: 1.08, 5.5: 1.23, 6.0: 2.04,
 }
-#: fixed seconds of one simulate job beyond its cases (measured at most 8 s)
+#: fixed seconds of one simulate job beyond its cases' shares (measured: 1.7 s + 0.1 s per case,
+#: about 6 s for a full-config job of 47 cases)
 JOB_OVERHEAD_S = 10.0
-#: request = margin x estimate, rounded up to whole minutes. 1: the estimate already holds the
-#: margin: its per-case costs are wall-time shares of a loaded 2-core run, and the full study's
-#: jobs took 1.26-2.4x less CPU time than estimated (2026-12-19, benchmarks/bench_job_runtime.py,
-#: tests/golden/job_times.tsv); with SLURM's 1-minute granularity any larger factor would ask 2
-#: minutes for those ~0.4-0.7 min jobs, more than 3x their time. A retry doubles it (attempt).
+#: request = margin x estimate, rounded up to whole minutes. 1: the full config's jobs take
+#: 0.7-1.5 min on the 2-core test machine, two at a time, and each asks for 2 min; SLURM's
+#: 1-minute granularity is the margin (tests/golden/job_times.tsv, benchmarks/bench_job_runtime.py;
+#: tests/test_cost.py keeps every measured job's request within 1.25-3x its time). A job that
+#: runs out of time is retried once with twice the time (attempt).
 RUNTIME_MARGIN = 1.0
 #: no job asks for less (minutes): SLURM's granularity
 MIN_RUNTIME_MIN = 1
