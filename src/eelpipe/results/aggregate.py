@@ -26,6 +26,8 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..model.params import (
     STUDY_MU_B_PA_S,
     STUDY_N_LINKS,
@@ -97,6 +99,34 @@ def _as_float(value: Any) -> float:
         return math.nan
 
 
+def _read_scalars(path: Path) -> tuple[dict[str, Any], dict[str, Any],
+                                        dict[str, dict[str, str]]]:
+    """The global attributes, the 0-d data variables and their ``units``/``long_name`` of one
+    case file, as xarray's ``open_dataset`` gives them (decode_times off), read with netCDF4
+    alone (a few ms a file instead of ~20 ms): variables named in a ``coordinates`` attribute
+    are coordinates, not data; the global ``coordinates`` attribute is not an attribute; a value
+    equal to its ``_FillValue`` is NaN."""
+    import netCDF4
+
+    with netCDF4.Dataset(path) as nc:
+        attrs = {k: _scalar(nc.getncattr(k)) for k in nc.ncattrs() if k != "coordinates"}
+        coords = set(str(nc.getncattr("coordinates")).split()) \
+            if "coordinates" in nc.ncattrs() else set()
+        for var in nc.variables.values():
+            if "coordinates" in var.ncattrs():
+                coords.update(str(var.getncattr("coordinates")).split())
+        scalars: dict[str, Any] = {}
+        meta: dict[str, dict[str, str]] = {}
+        for name, var in nc.variables.items():
+            if var.ndim != 0 or name in coords or name in nc.dimensions:
+                continue
+            value = var[...]
+            scalars[name] = math.nan if np.ma.is_masked(value) else _scalar(np.asarray(value))
+            names = var.ncattrs()
+            meta[name] = {k: str(var.getncattr(k)) for k in ("units", "long_name") if k in names}
+    return attrs, scalars, meta
+
+
 def read_row(path: str | os.PathLike[str], expect: Mapping[str, Any] | None = None
              ) -> tuple[dict[str, Any], dict[str, dict[str, str]]]:
     """One table row (params, scalar metrics, run info) and the ``units``/``long_name`` of the
@@ -107,22 +137,11 @@ def read_row(path: str | os.PathLike[str], expect: Mapping[str, Any] | None = No
     ``expect`` (``{"model_version": N, "overrides": {...}}``, :func:`read_expect`): the file must
     have been made by that MODEL_VERSION with those parameters
     (:func:`eelpipe.run.readings.check_case_attrs`), else :class:`AggregateError` names it."""
-    import xarray as xr
-
     path = Path(path)
     if not path.is_file():
         raise AggregateError(f"case file {path}: no such file")
     try:
-        with xr.open_dataset(path, engine="netcdf4", decode_times=False,
-                             decode_timedelta=False) as ds:
-            attrs = {k: _scalar(v) for k, v in ds.attrs.items()}
-            scalars: dict[str, Any] = {}
-            meta: dict[str, dict[str, str]] = {}
-            for name, var in ds.data_vars.items():
-                if var.ndim == 0:
-                    scalars[str(name)] = _scalar(var.values)
-                    meta[str(name)] = {k: str(var.attrs[k]) for k in ("units", "long_name")
-                                       if k in var.attrs}
+        attrs, scalars, meta = _read_scalars(path)
     except AggregateError:
         raise
     except Exception as exc:  # netCDF4/HDF5 raise OSError, ValueError, RuntimeError, ...

@@ -63,7 +63,7 @@ default-resources:
 #   All SLURM jobs are simulate jobs: the other rules are localrules.
 
 # The simulate rules carry `group: "sims"` (workflow/rules/simulate.smk): each ensemble job
-# already holds ~18 cases (config sim_jobs); `sims=2` => up to 2 simulate jobs per SLURM job,
+# already holds ~47 cases (config sim_jobs); `sims=2` => up to 2 simulate jobs per SLURM job,
 # run `cores` at a time inside the allocation.
 group-components:
   - sims=2
