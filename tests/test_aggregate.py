@@ -194,3 +194,49 @@ def test_case_id_attribute_must_match_parameters(tmp_path):
 def test_cli_without_files_is_usage_error(tmp_path, capsys):
     assert cli_main(["aggregate", "--out-csv", str(tmp_path / "x.csv")]) == 2
     assert "no case files" in capsys.readouterr().err
+
+
+def _read_scalars_with_xarray(path):
+    """What read_row read with xarray before it read with netCDF4 alone: the reference."""
+    with xr.open_dataset(path, engine="netcdf4", decode_times=False,
+                         decode_timedelta=False) as ds:
+        attrs = {k: agg._scalar(v) for k, v in ds.attrs.items()}
+        scalars, meta = {}, {}
+        for name, var in ds.data_vars.items():
+            if var.ndim == 0:
+                scalars[str(name)] = agg._scalar(var.values)
+                meta[str(name)] = {k: str(var.attrs[k]) for k in ("units", "long_name")
+                                   if k in var.attrs}
+    return attrs, scalars, meta
+
+
+def _same(a, b):
+    assert a.keys() == b.keys()
+    for k in a:
+        x, y = a[k], b[k]
+        if isinstance(x, float) and math.isnan(x):
+            assert isinstance(y, float) and math.isnan(y), k
+        else:
+            assert x == y and type(x) is type(y), (k, x, y)
+
+
+def test_netcdf4_reader_matches_xarray_on_scalars_coordinates_and_fill_values(tmp_path):
+    """_read_scalars (netCDF4 alone) gives what xarray's open_dataset gives: 0-d coordinates
+    (named in a coordinates attribute) are not data, NaN and a value equal to a non-NaN
+    _FillValue read as NaN, ints stay ints, the global attributes are the same."""
+    path = make_case(tmp_path, 1.0e5, 0.01, 1.0)
+    ds = xr.open_dataset(path).load()
+    ds.close()
+    ds["nan_metric"] = ((), np.nan, {"units": "1"})
+    ds["count_metric"] = ((), np.int64(7), {"long_name": "a count"})
+    ds["filled_metric"] = ((), np.float64(-999.0), {"units": "J"})
+    ds = ds.assign_coords(ref_length_m=((), 0.2, {"units": "m"}))
+    ds["com_x"] = ds["com_x"].assign_coords(probe_s=((), 0.5))
+    out = tmp_path / "edge.nc"
+    ds.to_netcdf(out, engine="netcdf4", encoding={"filled_metric": {"_FillValue": -999.0}})
+    want = _read_scalars_with_xarray(out)
+    got = agg._read_scalars(out)
+    assert "ref_length_m" not in got[1] and "probe_s" not in got[1]
+    assert math.isnan(got[1]["filled_metric"]) and got[1]["count_metric"] == 7
+    for w, g in zip(want, got, strict=True):
+        _same(w, g)

@@ -41,6 +41,19 @@ def test_a_case_gets_the_same_bits_alone_in_a_pair_and_in_a_batch(alone):
         _same(a, b)
 
 
+@pytest.mark.parametrize("chunk", [1, 3])
+def test_stage_systems_in_chunks_give_the_same_bits(alone, monkeypatch, chunk):
+    """The stage systems are assembled and factored a few cases at a time
+    (eelpipe.model.newton.STAGE_CHUNK, 8): with chunks of 1 or 3 the 4-case ensemble of the
+    N = 40 water cases spans several chunks, and every case still gets the bits it has alone."""
+    from eelpipe.model import newton
+
+    monkeypatch.setattr(newton, "STAGE_CHUNK", chunk)
+    batch = simulate_cases(CASES, t_end_s=T_END_S)
+    for a, b in zip(alone, batch, strict=True):
+        _same(a, b)
+
+
 def test_a_case_that_stops_early_leaves_its_batch_mates_alone(alone):
     """A case that folds stops; the others run on unchanged (bits as alone)."""
     fold = ModelParams(E_Pa=2e3, D=0.18, buckling_rule="fold", psi_fold_rad=0.2)

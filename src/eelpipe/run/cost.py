@@ -34,10 +34,10 @@ STIFFNESS_COST_FACTOR: dict[float, float] = {
 #: about 6 s for a full-config job of 47 cases)
 JOB_OVERHEAD_S = 10.0
 #: request = margin x estimate, rounded up to whole minutes. 1: the full config's jobs take
-#: 0.7-1.5 min on the 2-core test machine, two at a time, and each asks for 2 min; SLURM's
-#: 1-minute granularity is the margin (tests/golden/job_times.tsv, benchmarks/bench_job_runtime.py;
-#: tests/test_cost.py keeps every measured job's request within 1.25-3x its time). A job that
-#: runs out of time is retried once with twice the time (attempt).
+#: 0.7-0.9 min alone on the 2-core test machine (0.8-1.25 min two at a time) and each asks for
+#: 2 min; SLURM's 1-minute granularity is the margin (tests/golden/job_times.tsv,
+#: benchmarks/bench_job_runtime.py; tests/test_cost.py keeps every measured job's request within
+#: 1.25-3x its time). A job that runs out of time is retried once with twice the time (attempt).
 RUNTIME_MARGIN = 1.0
 #: no job asks for less (minutes): SLURM's granularity
 MIN_RUNTIME_MIN = 1
