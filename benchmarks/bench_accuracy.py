@@ -22,7 +22,7 @@ What it showed on 2026-12-20 (docs/model-choices.md §12): MODEL_VERSION 8 spend
 unevenly, stiff bodies within 0.04 % of the tight runs on average and soft ones 0.6 % (up to 3 %);
 ``omega_x10`` takes 0.64x the steps and 0.70x the Newton iterations, and the soft bodies' errors
 grow. A sample can mislead both ways: on the full config, ``rtol`` 3e-4 with a looser floor took
-0.68x the steps but 0.98x the core time, and biased some stiff 5 Hz bodies by ~1 % (§12.5).
+0.68x the steps but 1.01x the job time, and biased some stiff 5 Hz bodies by ~1 % (§12.5).
 
     python benchmarks/bench_accuracy.py                      # 12 per band, seed 0 (~12 min)
     python benchmarks/bench_accuracy.py -k 4 --variants package omega_x10

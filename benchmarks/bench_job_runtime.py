@@ -34,8 +34,7 @@ N_JOBS = 24  # config sim_jobs
 def full_study_jobs() -> list[list[str]]:
     with open(ROOT / "tests" / "golden" / "study_cases.csv", newline="") as fh:
         ids = [row["case_id"] for row in csv.DictReader(fh)]
-    axes = {c: parse_case_id(c) for c in ids}
-    return cost.deal_cases([(c, a["freq_Hz"], a["E_Pa"]) for c, a in axes.items()], N_JOBS)
+    return cost.deal_case_ids(ids, N_JOBS)
 
 
 def run_job(ids: list[str], out_dir: Path) -> tuple[float, float]:
@@ -69,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
             freqs = [parse_case_id(c)["freq_Hz"] for c in ids]
             Es = [parse_case_id(c)["E_Pa"] for c in ids]
             wall, cpu = run_job(ids, Path(tmp) / f"sims{j:03d}")
-            req = cost.job_runtime_min(freqs, E_Pa=Es)
+            req = cost.job_runtime_min_of_ids(ids)
             row = [f"sims{j:03d}", len(ids), "/".join(f"{f:g}" for f in sorted(set(freqs))),
                    f"{wall:.1f}", f"{cpu:.1f}", f"{cost.job_cost_core_s(freqs, Es):.1f}", req,
                    f"{req * 60 / cpu:.2f}", f"{req * 60 / wall:.2f}"]

@@ -56,9 +56,7 @@ def _full_study_jobs() -> list[list[str]]:
     with open(ROOT / "tests" / "golden" / "study_cases.csv", newline="") as fh:
         ids = [row["case_id"] for row in csv.DictReader(fh)]
     assert len(ids) > 1000
-    axes = {c: parse_case_id(c) for c in ids}
-    return cost.deal_cases([(c, a["freq_Hz"], a["E_Pa"]) for c, a in axes.items()],
-                           FULL_STUDY_SIM_JOBS)
+    return cost.deal_case_ids(ids, FULL_STUDY_SIM_JOBS)
 
 
 def _freqs(ids):
@@ -70,7 +68,9 @@ def _stiffnesses(ids):
 
 
 def _request_min(ids, attempt=1):
-    return cost.job_runtime_min(_freqs(ids), attempt, E_Pa=_stiffnesses(ids))
+    minutes = cost.job_runtime_min_of_ids(ids, attempt)
+    assert minutes == cost.job_runtime_min(_freqs(ids), attempt, E_Pa=_stiffnesses(ids))
+    return minutes
 
 
 def test_full_config_deals_into_the_configured_number_of_jobs():

@@ -303,14 +303,11 @@ def sim_runtime_min(cases):
     or a function of the wildcards."""
 
     def _runtime(wildcards, attempt):
-        from eelpipe.run.cost import job_runtime_min
+        from eelpipe.run.cost import job_runtime_min_of_ids
 
         ids = cases(wildcards) if callable(cases) else cases
         ids = [os.path.basename(c).removesuffix(".nc") for c in ids]
-        axes = [parse_case_id(c) for c in ids]
-        return job_runtime_min(
-            [a["freq_Hz"] for a in axes], attempt, E_Pa=[a["E_Pa"] for a in axes]
-        )
+        return job_runtime_min_of_ids(ids, attempt)
 
     return _runtime
 
@@ -321,15 +318,14 @@ SIM_JOBS = int(config.get("sim_jobs", 24))
 
 def sim_jobs_of(ids):
     """Case id -> its ensemble job number: the set's cases dealt by frequency, then stiffness,
-    into sim_jobs jobs of about equal expected cost (eelpipe.run.cost.deal_cases; one or two
+    into sim_jobs jobs of about equal expected cost (eelpipe.run.cost.deal_case_ids; one or two
     frequencies per job, so a job builds few calcium tables, and neighbouring stiffnesses, so its
     cases take similar numbers of steps and finish together). Dealt over ALL the set's cases,
     not only those still to run, so that a job is the same whenever the workflow is parsed again
     (e.g. inside a cluster job) while other cases finish."""
-    from eelpipe.run.cost import deal_cases
+    from eelpipe.run.cost import deal_case_ids
 
-    axes = {c: parse_case_id(c) for c in ids}
-    jobs = deal_cases([(c, a["freq_Hz"], a["E_Pa"]) for c, a in axes.items()], SIM_JOBS)
+    jobs = deal_case_ids(ids, SIM_JOBS)
     return {c: j for j, chunk in enumerate(jobs) for c in chunk}
 
 

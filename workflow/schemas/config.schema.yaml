@@ -241,8 +241,9 @@ properties:
   sim_jobs:
     description: >
       How many simulate jobs each parameter set's cases are dealt into, by frequency and
-      stiffness at about equal expected cost (eelpipe.run.cost.deal_cases; only the cases still to run are in a job,
-      and a job's cases are integrated together as one ensemble, `eelpipe simulate-cases`);
+      stiffness at about equal expected cost (eelpipe.run.cost.deal_cases; only the cases still
+      to run are in a job, and a job's cases are integrated together as one ensemble,
+      `eelpipe simulate-cases`);
       0 = one `eelpipe simulate` job per case.
     type: integer
     minimum: 0

@@ -121,10 +121,10 @@ class StageNewton:
             out.update({"K": Kinv, "e": e, "g": g})
         # the (3 nq)^2 systems, a few cases at a time: each chunk's matrices stay in the cache
         # from their assembly to their LU (one case's numbers do not depend on its chunk)
-        out["lu"] = [lu for a in range(0, n_batch, STAGE_CHUNK)
-                     for lu in self._stage_lu(Ah[a:a + STAGE_CHUNK], J["J_vv"][a:a + STAGE_CHUNK],
-                                              J["MD"][a:a + STAGE_CHUNK],
-                                              cdiag[a:a + STAGE_CHUNK])]
+        out["lu"] = []
+        for a in range(0, n_batch, STAGE_CHUNK):
+            sl = slice(a, a + STAGE_CHUNK)
+            out["lu"] += self._stage_lu(Ah[sl], J["J_vv"][sl], J["MD"][sl], cdiag[sl])
         return out
 
     def _stage_lu(self, Ah: Array, J_vv: Array, MD: Array, cdiag: Array,

@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
+
+from ..model.params import parse_case_id
 
 #: activation frequency (Hz) -> mean core-seconds per case, MODEL_VERSION 8 full run (24 jobs)
 MEASURED_CASE_CORE_S: dict[float, float] = {
@@ -137,3 +139,17 @@ def deal_cases(cases: Iterable[tuple[str, float] | tuple[str, float, float]], n_
         jobs[-1].append(cid)
         acc += cost
     return jobs
+
+
+def deal_case_ids(case_ids: Iterable[str], n_jobs: int) -> list[list[str]]:
+    """:func:`deal_cases` for canonical case ids: each id's frequency and stiffness are read
+    from the id (:func:`eelpipe.model.params.parse_case_id`)."""
+    axes = {c: parse_case_id(c) for c in case_ids}
+    return deal_cases([(c, a["freq_Hz"], a["E_Pa"]) for c, a in axes.items()], n_jobs)
+
+
+def job_runtime_min_of_ids(case_ids: Sequence[str], attempt: int = 1) -> int:
+    """:func:`job_runtime_min` of the job holding these canonical case ids (frequency and
+    stiffness read from each id)."""
+    axes = [parse_case_id(c) for c in case_ids]
+    return job_runtime_min([a["freq_Hz"] for a in axes], attempt, E_Pa=[a["E_Pa"] for a in axes])
