@@ -25,6 +25,7 @@ for _r in READINGS:
         log:
             f"logs/aggregate{rule_suffix(_r)}.log",
         localrule: True
+        threads: 2  # the case files are read in two processes (`eelpipe aggregate --jobs`)
         params:
             mu_b_Pa_s=fmt_num(MU_B_PA_S),
             n_links=N_LINKS,
@@ -41,7 +42,7 @@ for _r in READINGS:
                 "eelpipe aggregate --manifest {output.manifest} --out-csv {output.csv}"
                 " --out-nc {output.nc} --nc-mu-Pa-s {params.mu_b_Pa_s} --nc-n-links"
                 " {params.n_links} --optimal-csv {output.optimal} --optimal-cases"
-                " {output.optimal_ids} --expect {output.expect} > {log} 2>&1"
+                " {output.optimal_ids} --expect {output.expect} --jobs {threads} > {log} 2>&1"
             )
 
 

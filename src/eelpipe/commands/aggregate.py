@@ -43,6 +43,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="JSON {\"model_version\": N, \"overrides\": {NAME: VALUE}}: every case "
                         "file must have been made by that MODEL_VERSION with these model "
                         "parameters (the others at their defaults), else exit 1 naming it")
+    p.add_argument("--jobs", type=int, default=1, metavar="N",
+                   help="read the case files in N processes (default: %(default)s; the same "
+                        "tables)")
     p.set_defaults(func=run)
     return p
 
@@ -68,8 +71,11 @@ def run(args: argparse.Namespace) -> int:
                 return 2
             optimal_ids = agg.read_manifest(args.optimal_cases)
 
+        if args.jobs < 1:
+            _error(f"--jobs {args.jobs}: needs at least 1")
+            return 2
         expect = agg.read_expect(args.expect) if args.expect else None
-        df = agg.collect(paths, expect)
+        df = agg.collect(paths, expect, jobs=args.jobs)
         agg.write_csv(df, args.out_csv)
         if args.out_nc:
             agg.write_nc(agg.hypercube(df, args.nc_mu_Pa_s, args.nc_n_links), args.out_nc)

@@ -453,8 +453,7 @@ class ChainEnsemble:
         if c is None:
             if len(self._cache) > 64:
                 self._cache.clear()
-            c = {key: (v[idx] if isinstance(v, np.ndarray) else v)
-                 for key, v in self._consts.items()}
+            c = _ConstSubset(self._consts, np.array(idx, dtype=np.int64))
             self._cache[key] = c
         return c
 
@@ -637,8 +636,7 @@ class ChainEnsemble:
              for key, v in self.joint_derivatives(t[:, None], y[:, None, :], idx).items()}
         phi = y[:, 2:nq]
         cs, sn = np.cos(phi), np.sin(phi)
-        Mm = mass_matrix(cs, sn, {key: (v[:, 0] if isinstance(v, np.ndarray) else v)
-                                  for key, v in c.items() if key in ("Mc", "J", "M_tot", "hCtm")})
+        Mm = mass_matrix(cs, sn, {key: c[key][:, 0] for key in ("Mc", "J", "M_tot", "hCtm")})
         Minv = _inv_stack(Mm)
         MD = Minv[:, :, 3:] - Minv[:, :, 2:-1]                      # M^-1 D^T, (K, nq, N-1)
         J_vv = np.zeros((y.shape[0], nq, nq))
@@ -671,6 +669,21 @@ class ChainEnsemble:
         GxT, GyT = Gx.transpose(0, 2, 1), Gy.transpose(0, 2, 1)
         return link_m * (GxT @ (Wxx[..., None] * Gx + Wxy[..., None] * Gy)
                     + GyT @ (Wyx[..., None] * Gx + Wyy[..., None] * Gy))
+
+
+class _ConstSubset(dict):
+    """The per-case constants (:meth:`ChainEnsemble.consts`) of a subset ``idx`` of the cases,
+    each one indexed on its first use (a right-hand side reads about half of them)."""
+
+    def __init__(self, consts: dict[str, Any], idx: Array) -> None:
+        super().__init__()
+        self._consts, self._idx = consts, idx
+
+    def __missing__(self, key: str) -> Any:
+        v = self._consts[key]
+        value = v[self._idx] if isinstance(v, np.ndarray) else v
+        self[key] = value
+        return value
 
 
 def _solve_stack(M: Array, R: Array) -> Array:

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -227,16 +227,35 @@ def read_expect(path: str | os.PathLike[str]) -> dict[str, Any]:
     return data
 
 
-def collect(paths: Iterable[str | os.PathLike[str]], expect: Mapping[str, Any] | None = None):
+def _read_rows(paths: list[str | os.PathLike[str]], expect: Mapping[str, Any] | None,
+               jobs: int) -> Iterator[tuple[dict[str, Any], dict[str, dict[str, str]]]]:
+    """:func:`read_row` of each path, in the order of ``paths``; with ``jobs`` > 1 in that many
+    worker processes (the rows are the same; an unreadable file raises the same error, for the
+    first such file in order)."""
+    if jobs <= 1 or len(paths) < 2 * jobs:
+        for p in paths:
+            yield read_row(p, expect)
+        return
+    from concurrent.futures import ProcessPoolExecutor
+    from functools import partial
+
+    chunk = max(1, len(paths) // (8 * jobs))
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        yield from pool.map(partial(read_row, expect=expect), paths, chunksize=chunk)
+
+
+def collect(paths: Iterable[str | os.PathLike[str]], expect: Mapping[str, Any] | None = None,
+            jobs: int = 1):
     """All case files as a ``pandas.DataFrame`` sorted by ``case_id`` (plus the variable
-    metadata); ``expect``: see :func:`read_row`."""
+    metadata); ``expect``: see :func:`read_row`; ``jobs``: files read in that many processes
+    (the same table)."""
     import pandas as pd
 
+    paths = list(paths)
     rows: list[dict[str, Any]] = []
     meta: dict[str, dict[str, str]] = {}
     seen: dict[str, str] = {}
-    for p in paths:
-        row, m = read_row(p, expect)
+    for p, (row, m) in zip(paths, _read_rows(paths, expect, jobs), strict=True):
         if row["case_id"] in seen:
             raise AggregateError(f"case file {p}: case {row['case_id']!r} is also in "
                                  f"{seen[row['case_id']]}")

@@ -24,8 +24,17 @@ from .metrics import METRIC_UNITS
 if TYPE_CHECKING:
     import xarray as xr
 
-#: every data variable with a dimension: deflate level 1 with byte shuffle (docs/case-file.md)
+#: the deflate settings of a compressed variable: zlib level 1 with byte shuffle (docs/case-file.md)
 COMPRESSION = {"zlib": True, "complevel": 1, "shuffle": True}
+
+
+def is_compressed(dtype: np.dtype, ndim: int) -> bool:
+    """Whether a data variable is stored deflated: one with a dimension that is not float64.
+
+    The single-precision plot series and the 0/1 stimuli deflate 1.4-5x; the float64 series
+    (link angles, curvature, COM and energy series) only 1.0-1.25x, and deflating them took
+    about 40 % of a case file's write time (docs/case-file.md), so they are stored plain."""
+    return ndim >= 1 and np.dtype(dtype) != np.float64
 
 
 def write_case(ds: xr.Dataset | CaseData, path: str | os.PathLike[str]) -> Path:
@@ -42,7 +51,7 @@ def write_case(ds: xr.Dataset | CaseData, path: str | os.PathLike[str]) -> Path:
         else:
             encoding = {name: {"_FillValue": None} for name in ds.coords}
             for name, var in ds.data_vars.items():
-                if var.ndim >= 1:
+                if is_compressed(var.dtype, var.ndim):
                     encoding[name] = dict(COMPRESSION)
             ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding)
     return path
@@ -92,7 +101,7 @@ def _write_netcdf4(case: CaseData, path: str) -> None:
             if data.dtype.byteorder not in "=|":
                 data = data.astype(data.dtype.newbyteorder("="))
             args: dict[str, Any] = {"zlib": False, "complevel": 4, "shuffle": True}
-            if not is_coord and v.ndim >= 1:
+            if not is_coord and is_compressed(data.dtype, v.ndim):
                 args.update(COMPRESSION)
             fill = None if is_coord or data.dtype.kind != "f" else data.dtype.type(np.nan)
             var = nc.createVariable(name, data.dtype, v.dims, fletcher32=False, contiguous=False,

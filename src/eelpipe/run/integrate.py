@@ -237,9 +237,10 @@ class _CaseRun:
                  "speed_restart_t_s": self.restarts[-1][0] if self.restarts else float("nan"),
                  "speed_restart_dU_m_s": sum(r[1] for r in self.restarts)}
         if self.status == Status.OK and self.t_end_s is None:
-            # drop samples beyond the last cycle boundary when we stopped on steady state
-            keep = t_all <= self.t_cyc[-1] + 1e-9
-            t_all, y_all = t_all[keep], y_all[keep]
+            # drop samples beyond the last cycle boundary when we stopped on steady state (the
+            # sample times increase: the kept ones are a leading slice)
+            n_keep = int(np.searchsorted(t_all, self.t_cyc[-1] + 1e-9, side="right"))
+            t_all, y_all = t_all[:n_keep], y_all[:n_keep]
         return SimResult(self.p, self.chain, t_all, y_all, np.array(self.t_cyc),
                          np.array(self.y_cyc), self.status, self.message, stats)
 

@@ -118,6 +118,10 @@ class Slots:
                 store[pos] = v
 
     def get(self, pos: Array) -> dict[str, Any]:
+        """The values at ``pos``; every slot in order gives the stored arrays themselves (read
+        them before the next :meth:`put`)."""
+        if _is_all(pos, self.n):
+            return dict(self.arrays)
         return {key: ([v[p_] for p_ in pos] if isinstance(v, list) else v[pos])
                 for key, v in self.arrays.items()}
 
@@ -151,7 +155,17 @@ class DenseNewton:
         return lu_solve_each(s["lu"], R.reshape(n_batch, 3 * n)).reshape(n_batch, 3, n)
 
 
+def _is_all(pos: Array, n: int) -> bool:
+    """Whether the positions ``pos`` are 0, 1, ..., n-1."""
+    return len(pos) == n and bool(np.array_equal(pos, np.arange(n)))
+
+
 def _subset(s: dict[str, Any], pos: Array) -> dict[str, Any]:
+    """The entries of ``s`` (arrays or lists of one item per case) at ``pos``; all of them in
+    order gives ``s`` itself."""
+    n = next((len(v) for v in s.values() if isinstance(v, list | np.ndarray)), None)
+    if n is not None and _is_all(pos, n):
+        return s
     return {key: ([v[i] for i in pos] if isinstance(v, list) else v[pos]) for key, v in s.items()}
 
 
