@@ -9,7 +9,13 @@ time; on a loaded machine the wall time is longer), the cost estimate (eelpipe.r
 and the request (eelpipe.run.cost.job_runtime_min) with its ratio to the measured CPU and wall time.
 Printed, never asserted (docs/cluster.md quotes a run).
 
+``--against DIR`` runs each job twice at the same time, side by side on the two cores: with this
+package and with the checkout ``DIR`` (e.g. ``git worktree add /tmp/base HEAD~1``; its ``src`` on
+PYTHONPATH), and prints both times and their ratio; the cases' tables can then be compared with
+``--keep DIR``: the case files stay in ``DIR/this`` and ``DIR/against``.
+
     python benchmarks/bench_job_runtime.py --jobs 0 3 6 9 12 15 18 21 23 [--tsv out.tsv]
+    python benchmarks/bench_job_runtime.py --jobs 0 4 10 22 --against /tmp/base
 """
 
 from __future__ import annotations
@@ -17,7 +23,6 @@ from __future__ import annotations
 import argparse
 import csv
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -37,18 +42,66 @@ def full_study_jobs() -> list[list[str]]:
     return cost.deal_case_ids(ids, N_JOBS)
 
 
-def run_job(ids: list[str], out_dir: Path) -> tuple[float, float]:
-    """(wall s, CPU s of the child) of one `eelpipe simulate-cases` job."""
+def _start_job(ids: list[str], out_dir: Path, src: Path | None = None,
+               quiet: bool = False) -> subprocess.Popen:
+    """Start one `eelpipe simulate-cases` job (with the package under ``src`` if given)."""
     env = dict(os.environ, HDF5_USE_FILE_LOCKING="FALSE", OMP_NUM_THREADS="1",
                OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.perf_counter()
+    if src is not None:
+        env["PYTHONPATH"] = str(src)
     code = "import sys; from eelpipe.cli import main; sys.exit(main())"
-    subprocess.run([sys.executable, "-c", code, "simulate-cases", *ids, "--out-dir",
-                    str(out_dir)], env=env, check=True, stdout=subprocess.DEVNULL)
-    wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return subprocess.Popen([sys.executable, "-c", code, "simulate-cases", *ids, "--out-dir",
+                             str(out_dir), *(["--quiet"] if quiet else [])], env=env,
+                            stdout=subprocess.DEVNULL)
+
+
+def _wait_jobs(procs: list[subprocess.Popen], t0: float) -> list[tuple[float, float]]:
+    """(wall s since t0, CPU s) of each started job, as each one ends (an error stops the
+    run)."""
+    out: dict[int, tuple[float, float]] = {}
+    while len(out) < len(procs):
+        pid, status, usage = os.wait4(-1, 0)
+        wall = time.perf_counter() - t0
+        code = os.waitstatus_to_exitcode(status)
+        if code != 0:
+            raise SystemExit(f"a simulate-cases job failed (exit {code})")
+        out[pid] = (wall, usage.ru_utime + usage.ru_stime)
+    for p in procs:
+        p.returncode = 0
+    return [out[p.pid] for p in procs]
+
+
+def run_job(ids: list[str], out_dir: Path) -> tuple[float, float]:
+    """(wall s, CPU s of the child) of one `eelpipe simulate-cases` job."""
+    t0 = time.perf_counter()
+    return _wait_jobs([_start_job(ids, out_dir)], t0)[0]
+
+
+def run_pair(ids: list[str], out_dir: Path, against: Path) -> list[tuple[float, float]]:
+    """The job with this package and with ``against``'s, started together: [(wall, CPU) of
+    this, (wall, CPU) of the other]."""
+    t0 = time.perf_counter()
+    procs = [_start_job(ids, out_dir / "this", quiet=True),
+             _start_job(ids, out_dir / "against", against / "src", quiet=True)]
+    return _wait_jobs(procs, t0)
+
+
+def run_against(args: argparse.Namespace, jobs: list[list[str]], tmp: Path) -> int:
+    cols = ["job", "cases", "freqs_Hz", "wall_s", "cpu_s", "against_wall_s", "against_cpu_s",
+            "cpu_ratio"]
+    print("\t".join(cols), flush=True)
+    total = [0.0, 0.0]
+    for j in args.jobs:
+        ids = jobs[j]
+        freqs = sorted({parse_case_id(c)["freq_Hz"] for c in ids})
+        (wall, cpu), (wall_b, cpu_b) = run_pair(ids, tmp / f"sims{j:03d}", args.against)
+        total[0] += cpu
+        total[1] += cpu_b
+        print("\t".join(map(str, [f"sims{j:03d}", len(ids), "/".join(f"{f:g}" for f in freqs),
+                                   f"{wall:.1f}", f"{cpu:.1f}", f"{wall_b:.1f}", f"{cpu_b:.1f}",
+                                   f"{cpu / cpu_b:.3f}"])), flush=True)
+    print(f"all\t\t\t\t{total[0]:.1f}\t\t{total[1]:.1f}\t{total[0] / total[1]:.3f}")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -56,8 +109,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, nargs="+", default=[0, 6, 12, 18, 23],
                     help=f"job numbers (0-{N_JOBS - 1}) to run")
     ap.add_argument("--tsv", type=Path, help="also write the rows to this TSV")
+    ap.add_argument("--against", type=Path, metavar="DIR",
+                    help="a checkout whose package runs each job beside this one")
+    ap.add_argument("--keep", type=Path, metavar="DIR",
+                    help="write the case files here instead of a temporary folder")
     args = ap.parse_args(argv)
     jobs = full_study_jobs()
+    if args.against is not None:
+        if not (args.against / "src" / "eelpipe").is_dir():
+            ap.error(f"--against {args.against}: no src/eelpipe there")
+        if args.keep is not None:
+            return run_against(args, jobs, args.keep)
+        with tempfile.TemporaryDirectory(prefix="eelpipe-jobs-") as tmp:
+            return run_against(args, jobs, Path(tmp))
     cols = ["job", "cases", "freqs_Hz", "wall_s", "cpu_s", "estimate_s", "request_min",
             "request_over_cpu", "request_over_wall"]
     print("\t".join(cols), flush=True)

@@ -72,7 +72,7 @@ def snakemake(wf: Path, prof: Path | None, *args: str) -> tuple[float, int]:
     if prof is not None:
         cmd[3:3] = ["--workflow-profile", str(prof)]
     t0 = time.perf_counter()
-    res = subprocess.run(cmd, cwd=wf, capture_output=True, text=True)
+    res = subprocess.run(cmd, check=False, cwd=wf, capture_output=True, text=True)
     wall = time.perf_counter() - t0
     if res.returncode != 0:
         sys.exit(f"snakemake failed (exit {res.returncode}):\n{res.stderr[-3000:]}")
@@ -93,7 +93,7 @@ def scontrol_wait_s() -> float | None:
     if shutil.which("scontrol") is None:
         return None
     t0 = time.perf_counter()
-    subprocess.run(["scontrol", "show", "config"], capture_output=True, timeout=60)
+    subprocess.run(["scontrol", "show", "config"], check=False, capture_output=True, timeout=60)
     return time.perf_counter() - t0
 
 

@@ -15,7 +15,7 @@
 # Measured (MODEL_VERSION 8, 2026-12-19, from nothing): 2 h 05 min wall on 2 cores shared with
 # two test runs, 2.8 core-h (simulate jobs: 29.5, 33.4 and 41.3 core-min for calibrated,
 # absolute-D, study-literal); alone about 1.5 h, about 1 h on top of a finished default run.
-# Disk: about 1.9 GB of case files per reading.
+# Disk: about 2.1 GB of case files per reading.
 
 readings:
   # the package defaults (calibration rounds 2 and 3, docs/model-choices.md §5, §8)

@@ -130,6 +130,34 @@ def test_cli_writes_deterministic_csv_nc_and_optimal(tmp_path, two_cases):
     assert opt.loc[0, "n_E"] == 3 and opt.loc[0, "n_valid_speed"] == 2
 
 
+def test_reading_in_two_processes_gives_the_same_tables_and_names_the_first_bad_file(
+        tmp_path, capsys):
+    paths = [make_case(tmp_path, E, D, 1.0, speed=0.1 * k, efficiency=0.01 * k)
+             for k, (E, D) in enumerate([(E, D) for E in (1e4, 3e4, 1e5) for D in (0.01, 0.05)])]
+    outs = []
+    for jobs in (1, 2):
+        out = tmp_path / f"jobs{jobs}"
+        argv = ["aggregate", *map(str, paths), "--out-csv", str(out / "cases.csv"),
+                "--out-nc", str(out / "cases.nc"), "--jobs", str(jobs)]
+        assert cli_main(argv) == 0
+        outs.append(out)
+    for name in ("cases.csv", "cases.nc"):
+        assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
+    assert len(pd.read_csv(outs[1] / "cases.csv")) == len(paths)
+
+    broken = []
+    for k in (4, 2):  # the second file in order is broken too
+        bad = tmp_path / f"broken{k}.nc"
+        bad.write_bytes(paths[k].read_bytes()[:500])
+        broken.append(bad)
+    order = [*paths[:2], broken[1], *paths[2:4], broken[0], *paths[4:]]
+    with pytest.raises(agg.AggregateError, match=f"case file {broken[1]}: cannot be read"):
+        agg.collect(order, jobs=2)
+    assert cli_main(["aggregate", str(paths[0]), "--out-csv", str(tmp_path / "x.csv"),
+                     "--jobs", "0"]) == 2
+    assert "--jobs 0" in capsys.readouterr().err
+
+
 def test_hypercube_marks_missing_grid_points(tmp_path):
     paths = [make_case(tmp_path, 1.0e4, 0.03, 1.0), make_case(tmp_path, 1.0e5, 0.05, 2.0),
              make_case(tmp_path, 1.0e5, 0.05, 2.0, fluid=False),

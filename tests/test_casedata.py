@@ -123,3 +123,21 @@ def test_case_file_doc_lists_every_variable(case_file):
     attrs = set(io.read_attrs(case_file))
     missing_attrs = sorted(a for a in attrs - named if not a.startswith("param_"))
     assert not missing_attrs, f"docs/case-file.md does not list the global attributes {missing_attrs}"
+
+
+def test_single_precision_and_integer_series_are_deflated_float64_stored_plain(case_file):
+    """docs/case-file.md: the float32 plot series and the int8 stimuli are deflated (zlib level
+    1, byte shuffle); the float64 series, the 0-d metrics and the coordinates are stored plain;
+    every value reads back as written."""
+    with netCDF4.Dataset(case_file) as nc:
+        kinds = {}
+        for name, var in nc.variables.items():
+            filters = var.filters()
+            compressed = bool(filters and filters.get("zlib"))
+            kinds.setdefault((var.dtype.str, var.ndim >= 1 and name not in nc.dimensions),
+                             set()).add(compressed)
+            if compressed:
+                assert filters["complevel"] == 1 and filters["shuffle"], name
+            assert io.is_compressed(var.dtype, var.ndim) == compressed or name in nc.dimensions
+    assert kinds[("<f4", True)] == {True} and kinds[("|i1", True)] == {True}
+    assert kinds[("<f8", True)] == {False} and kinds[("<f8", False)] == {False}

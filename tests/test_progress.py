@@ -68,11 +68,20 @@ def test_progress_counts_and_eta(tmp_path):
         progress.load_config(SMOKE)))
     assert (len(p.done), p.expected, len(p.missing), len(p.extra)) == (2, len(ids), len(ids) - 2,
                                                                       1)
-    # missing 1 Hz cases cost the finished 1 Hz mean (15 s), the others the measured cost
-    want = 15.0 * (len(f1) - 2) + sum(cost.case_cost_core_s(parse_case_id(c)["freq_Hz"])
-                                      for c in other)
+    # a missing case costs the measured cost of its frequency and stiffness; at 1 Hz scaled by
+    # the two finished 1 Hz cases' 30 s over their estimate
+    def estimate(c):
+        return cost.case_cost_core_s(parse_case_id(c)["freq_Hz"], parse_case_id(c)["E_Pa"])
+
+    scale = 30.0 / (estimate(f1[0]) + estimate(f1[1]))
+    want = scale * sum(estimate(c) for c in f1[2:]) + sum(estimate(c) for c in other)
+    assert p.cost_scale == {1.0: pytest.approx(scale)} and p.mean_core_s == {1.0: 15.0}
     assert p.remaining_core_s == pytest.approx(want)
     assert p.eta_min(2) == pytest.approx(want / 2 / 60)
+    # the stiffness factor carries over: a 1 MPa body at 1 Hz costs 2.04 / 0.42 times a 1 kPa one
+    assert p.case_cost(1.0, 1.0e6) / p.case_cost(1.0, 1.0e3) == pytest.approx(
+        cost.stiffness_cost_factor(1.0e6) / cost.stiffness_cost_factor(1.0e3))
+    assert p.case_cost(1.0) == 15.0
     text = progress.report(p, 2)
     assert f"2 of {len(ids)} expected cases done" in text
     assert "1 other case file(s)" in text and f"{len(ids) - 2} cases to go" in text

@@ -8,8 +8,9 @@ files under ``RESULTS_DIR/cases`` (default ``results``), in the folder of the co
 :func:`eelpipe.run.readings.case_dir`; of a config with ``readings``, that folder only; without a
 config every folder under ``RESULTS_DIR/cases``). Prints the cases done by status and by
 frequency (count, median, mean and max core-seconds per case), then the cases to go with their
-expected cost (each at the mean of the finished cases at its frequency, else the measured cost
-of :mod:`eelpipe.run.cost`) and an ETA on ``--cores`` cores. Changes nothing. Exit 2 when a config
+expected cost (each the measured cost of its frequency and stiffness, :mod:`eelpipe.run.cost`,
+scaled by the finished cases of its frequency against their own estimate) and an ETA on
+``--cores`` cores. Changes nothing. Exit 2 when a config
 file cannot be read or names an unknown figure.
 """
 

@@ -101,7 +101,7 @@ class StageNewton:
     # ---- the stage system ------------------------------------------------------------------------
     def stage_system(self, J: dict[str, Array], Ah: Array, hA: Array, t: Array, Y: Array,
                      idx: Array) -> dict[str, Any]:
-        nq, N = self.nq, self.N
+        N = self.N
         n_batch = Ah.shape[0]                                         # Ah: (h A)^-1, (k, 3, 3)
         d = self.model.joint_derivatives(t, Y, idx)
         cdiag = np.zeros((n_batch, 3, 3, N - 1))

@@ -9,9 +9,12 @@ files merged over it as Snakemake's ``--configfile`` merges them (:func:`load_co
 
 The finished cases are the case files under ``results/cases``: their ``status`` and
 ``wall_time_s`` (the case's share of its ensemble job's wall time, single-threaded, so
-core-seconds). A missing case is expected to cost the mean of the finished cases at its
-frequency, else the measured mean of :func:`eelpipe.run.cost.case_cost_core_s`. Job order in a
-sweep is arbitrary, so the finished cases are a sample, not a stratified one.
+core-seconds). A missing case is expected to cost what :func:`eelpipe.run.cost.case_cost_core_s`
+gives for its frequency and stiffness, scaled by how the finished cases at its frequency compare
+with that estimate (their measured core-seconds over their estimated ones; a machine slower or
+faster than the one the costs were measured on, or a different body model). The workflow deals
+its jobs by frequency and then stiffness, so the finished cases of a frequency are often its
+softest: the scale, not their mean, carries over to the stiff ones.
 """
 
 from __future__ import annotations
@@ -111,15 +114,26 @@ class Progress:
     extra: list[Done]
     expected: int | None
     mean_core_s: dict[float, float] = field(default_factory=dict)
+    #: per frequency: the finished cases' core-seconds over their estimate (case_cost_core_s
+    #: of their frequency and stiffness)
+    cost_scale: dict[float, float] = field(default_factory=dict)
 
     @property
     def remaining_core_s(self) -> float:
-        """Expected core-seconds of the missing cases."""
-        return sum(self.case_cost(parse_case_id(c)["freq_Hz"]) for c in self.missing)
+        """Expected core-seconds of the missing cases (:meth:`case_cost` of each)."""
+        total = 0.0
+        for c in self.missing:
+            axes = parse_case_id(c)
+            total += self.case_cost(axes["freq_Hz"], axes["E_Pa"])
+        return total
 
-    def case_cost(self, freq_Hz: float) -> float:
-        """Mean core-seconds of the finished cases at ``freq_Hz``, else the measured mean."""
-        return self.mean_core_s.get(freq_Hz, case_cost_core_s(freq_Hz))
+    def case_cost(self, freq_Hz: float, E_Pa: float | None = None) -> float:
+        """Expected core-seconds of a case: with ``E_Pa``, ``case_cost_core_s(freq_Hz, E_Pa)``
+        times :attr:`cost_scale` at ``freq_Hz`` (1 where no case of that frequency is done);
+        without, the mean of the finished cases at ``freq_Hz``, else the measured mean."""
+        if E_Pa is None:
+            return self.mean_core_s.get(freq_Hz, case_cost_core_s(freq_Hz))
+        return case_cost_core_s(freq_Hz, E_Pa) * self.cost_scale.get(freq_Hz, 1.0)
 
     def eta_min(self, cores: int) -> float:
         """Wall minutes the missing cases take on ``cores`` cores (perfectly shared)."""
@@ -133,14 +147,17 @@ def progress(finished: Iterable[Done], expected: Sequence[str] | None) -> Progre
     want = None if expected is None else set(expected)
     done = [d for d in finished if want is None or d.case in want]
     by_f: dict[float, list[float]] = defaultdict(list)
+    estimate_by_f: dict[float, float] = defaultdict(float)
     for d in done:                       # the means of the config's own cases only
         by_f[d.freq_Hz].append(d.core_s)
+        estimate_by_f[d.freq_Hz] += case_cost_core_s(d.freq_Hz, parse_case_id(d.case)["E_Pa"])
     means = {f: statistics.fmean(v) for f, v in by_f.items()}
+    scale = {f: sum(v) / estimate_by_f[f] for f, v in by_f.items()}
     if want is None:
-        return Progress(done, [], [], None, means)
+        return Progress(done, [], [], None, means, scale)
     have = {d.case for d in done}
     return Progress(done, sorted(want - have), [d for d in finished if d.case not in want],
-                    len(want), means)
+                    len(want), means, scale)
 
 
 def _stats(values: list[float]) -> str:

@@ -46,6 +46,10 @@ retries: 1              # a failed/killed job is retried once; resources scale w
 scheduler: greedy
 printshellcmds: true
 show-failed-logs: true
+# The localrules with a `run:` block (figure specs, report tables, the aggregate's manifest) run
+# in a thread of this Snakemake process instead of a new Snakemake process each (as in the
+# default profile; docs/performance.md, "Workflow overhead").
+force-use-threads: true
 
 default-resources:
   - mem_mb=1000*attempt
@@ -54,7 +58,7 @@ default-resources:
 # No set-resources here, on purpose:
 # * the simulate rules set their own mem_mb (1000 MB × attempt) and runtime (the measured
 #   per-case cost of the job's cases, in whole minutes, at least 1, × attempt: eelpipe.run.cost;
-#   1 min for the full study's jobs, which take 0.4-0.7 min);
+#   2 min for the full study's jobs, which take 0.7-0.9 min alone, docs/cluster.md);
 # * profiles are not merged key by key inside a key: this (workflow) profile overrides
 #   whole keys of a --profile given with it. Leaving `set-resources` out lets your own
 #   profile (or --set-resources on the command line) add account and partition:
