@@ -68,14 +68,15 @@ def test_progress_counts_and_eta(tmp_path):
         progress.load_config(SMOKE)))
     assert (len(p.done), p.expected, len(p.missing), len(p.extra)) == (2, len(ids), len(ids) - 2,
                                                                       1)
-    # a missing case costs the measured cost of its frequency and stiffness; at 1 Hz scaled by
-    # the two finished 1 Hz cases' 30 s over their estimate
+    # a missing case costs the measured cost of its frequency and stiffness, scaled by the two
+    # finished 1 Hz cases' 30 s over their estimate (the only finished cases: at every frequency)
     def estimate(c):
         return cost.case_cost_core_s(parse_case_id(c)["freq_Hz"], parse_case_id(c)["E_Pa"])
 
     scale = 30.0 / (estimate(f1[0]) + estimate(f1[1]))
-    want = scale * sum(estimate(c) for c in f1[2:]) + sum(estimate(c) for c in other)
+    want = scale * (sum(estimate(c) for c in f1[2:]) + sum(estimate(c) for c in other))
     assert p.cost_scale == {1.0: pytest.approx(scale)} and p.mean_core_s == {1.0: 15.0}
+    assert p.cost_scale_all == pytest.approx(scale)
     assert p.remaining_core_s == pytest.approx(want)
     assert p.eta_min(2) == pytest.approx(want / 2 / 60)
     # the stiffness factor carries over: a 1 MPa body at 1 Hz costs 2.04 / 0.42 times a 1 kPa one
@@ -105,3 +106,24 @@ def test_command(tmp_path):
     assert res.returncode == 2 and "nope.yaml" in res.stderr
     res = subprocess.run(run, capture_output=True, text=True, check=True, cwd=tmp_path)
     assert f"{len(ids)} cases done (no config" in res.stdout
+
+
+def test_missing_cost_scales_per_frequency_else_over_all_finished():
+    """A missing case costs its measured-cost estimate times its frequency's measured/estimated
+    ratio, or the ratio over all finished cases where none of its frequency is done."""
+    def cid(E, f):
+        return f"E{E:g}_D0.05_f{f:g}_mu3000_N40_water"
+
+    def est(E, f):
+        return cost.case_cost_core_s(f, E)
+
+    done = [progress.Done(cid(1e4, 1.0), 1.0, "ok", 2.0 * est(1e4, 1.0)),
+            progress.Done(cid(1e4, 3.0), 3.0, "ok", 0.5 * est(1e4, 3.0))]
+    missing = [cid(1e6, 1.0), cid(1e6, 3.0), cid(1e6, 5.0)]
+    p = progress.progress(done, [d.case for d in done] + missing)
+    assert p.missing == sorted(missing)
+    scale_all = (2.0 * est(1e4, 1.0) + 0.5 * est(1e4, 3.0)) / (est(1e4, 1.0) + est(1e4, 3.0))
+    assert p.cost_scale == {1.0: pytest.approx(2.0), 3.0: pytest.approx(0.5)}
+    assert p.cost_scale_all == pytest.approx(scale_all)
+    assert p.remaining_core_s == pytest.approx(2.0 * est(1e6, 1.0) + 0.5 * est(1e6, 3.0)
+                                               + scale_all * est(1e6, 5.0))

@@ -163,7 +163,8 @@ def _is_all(pos: Array, n: int) -> bool:
 def _subset(s: dict[str, Any], pos: Array) -> dict[str, Any]:
     """The entries of ``s`` (arrays or lists of one item per case) at ``pos``; all of them in
     order gives ``s`` itself."""
-    n = next((len(v) for v in s.values() if isinstance(v, list | np.ndarray)), None)
+    n = next((len(v) for v in s.values()
+              if isinstance(v, list) or (isinstance(v, np.ndarray) and v.ndim)), None)
     if n is not None and _is_all(pos, n):
         return s
     return {key: ([v[i] for i in pos] if isinstance(v, list) else v[pos]) for key, v in s.items()}

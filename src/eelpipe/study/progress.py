@@ -11,10 +11,11 @@ The finished cases are the case files under ``results/cases``: their ``status`` 
 ``wall_time_s`` (the case's share of its ensemble job's wall time, single-threaded, so
 core-seconds). A missing case is expected to cost what :func:`eelpipe.run.cost.case_cost_core_s`
 gives for its frequency and stiffness, scaled by how the finished cases at its frequency compare
-with that estimate (their measured core-seconds over their estimated ones; a machine slower or
-faster than the one the costs were measured on, or a different body model). The workflow deals
-its jobs by frequency and then stiffness, so the finished cases of a frequency are often its
-softest: the scale, not their mean, carries over to the stiff ones.
+with that estimate (their measured core-seconds over their estimated ones: a machine slower or
+faster than the one the costs were measured on, or a different body model), or all finished
+cases where none of its frequency is done. The workflow deals its jobs by frequency and then
+stiffness, so the finished cases of a frequency are often its softest: the scale, not their
+mean, carries over to the stiff ones.
 """
 
 from __future__ import annotations
@@ -117,6 +118,8 @@ class Progress:
     #: per frequency: the finished cases' core-seconds over their estimate (case_cost_core_s
     #: of their frequency and stiffness)
     cost_scale: dict[float, float] = field(default_factory=dict)
+    #: the same over every finished case (1 when none is done)
+    cost_scale_all: float = 1.0
 
     @property
     def remaining_core_s(self) -> float:
@@ -129,11 +132,13 @@ class Progress:
 
     def case_cost(self, freq_Hz: float, E_Pa: float | None = None) -> float:
         """Expected core-seconds of a case: with ``E_Pa``, ``case_cost_core_s(freq_Hz, E_Pa)``
-        times :attr:`cost_scale` at ``freq_Hz`` (1 where no case of that frequency is done);
-        without, the mean of the finished cases at ``freq_Hz``, else the measured mean."""
+        times :attr:`cost_scale` at ``freq_Hz`` (:attr:`cost_scale_all` where no case of that
+        frequency is done); without, the mean of the finished cases at ``freq_Hz``, else the
+        measured mean."""
         if E_Pa is None:
             return self.mean_core_s.get(freq_Hz, case_cost_core_s(freq_Hz))
-        return case_cost_core_s(freq_Hz, E_Pa) * self.cost_scale.get(freq_Hz, 1.0)
+        return case_cost_core_s(freq_Hz, E_Pa) * self.cost_scale.get(freq_Hz,
+                                                                      self.cost_scale_all)
 
     def eta_min(self, cores: int) -> float:
         """Wall minutes the missing cases take on ``cores`` cores (perfectly shared)."""
@@ -153,11 +158,12 @@ def progress(finished: Iterable[Done], expected: Sequence[str] | None) -> Progre
         estimate_by_f[d.freq_Hz] += case_cost_core_s(d.freq_Hz, parse_case_id(d.case)["E_Pa"])
     means = {f: statistics.fmean(v) for f, v in by_f.items()}
     scale = {f: sum(v) / estimate_by_f[f] for f, v in by_f.items()}
+    scale_all = sum(map(sum, by_f.values())) / sum(estimate_by_f.values()) if done else 1.0
     if want is None:
-        return Progress(done, [], [], None, means, scale)
+        return Progress(done, [], [], None, means, scale, scale_all)
     have = {d.case for d in done}
     return Progress(done, sorted(want - have), [d for d in finished if d.case not in want],
-                    len(want), means, scale)
+                    len(want), means, scale, scale_all)
 
 
 def _stats(values: list[float]) -> str:
