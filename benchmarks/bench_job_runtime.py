@@ -12,7 +12,7 @@ Printed, never asserted (docs/cluster.md quotes a run).
 ``--against DIR`` runs each job twice at the same time, side by side on the two cores: with this
 package and with the checkout ``DIR`` (e.g. ``git worktree add /tmp/base HEAD~1``; its ``src`` on
 PYTHONPATH), and prints both times and their ratio; the cases' tables can then be compared with
-``--keep DIR``: the case files stay in ``DIR/this`` and ``DIR/against``.
+``--keep DIR``: the case files stay in ``DIR/simsNNN/this`` and ``.../against``.
 
     python benchmarks/bench_job_runtime.py --jobs 0 3 6 9 12 15 18 21 23 [--tsv out.tsv]
     python benchmarks/bench_job_runtime.py --jobs 0 4 10 22 --against /tmp/base
@@ -21,6 +21,7 @@ PYTHONPATH), and prints both times and their ratio; the cases' tables can then b
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import os
 import subprocess
@@ -104,6 +105,26 @@ def run_against(args: argparse.Namespace, jobs: list[list[str]], tmp: Path) -> i
     return 0
 
 
+def run_alone(args: argparse.Namespace, jobs: list[list[str]], folder: Path) -> list[list]:
+    """Each job alone against its request; prints and returns the rows (header first)."""
+    cols = ["job", "cases", "freqs_Hz", "wall_s", "cpu_s", "estimate_s", "request_min",
+            "request_over_cpu", "request_over_wall"]
+    print("\t".join(cols), flush=True)
+    rows: list[list] = [cols]
+    for j in args.jobs:
+        ids = jobs[j]
+        freqs = [parse_case_id(c)["freq_Hz"] for c in ids]
+        Es = [parse_case_id(c)["E_Pa"] for c in ids]
+        wall, cpu = run_job(ids, folder / f"sims{j:03d}")
+        req = cost.job_runtime_min_of_ids(ids)
+        row = [f"sims{j:03d}", len(ids), "/".join(f"{f:g}" for f in sorted(set(freqs))),
+               f"{wall:.1f}", f"{cpu:.1f}", f"{cost.job_cost_core_s(freqs, Es):.1f}", req,
+               f"{req * 60 / cpu:.2f}", f"{req * 60 / wall:.2f}"]
+        rows.append(row)
+        print("\t".join(map(str, row)), flush=True)
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--jobs", type=int, nargs="+", default=[0, 6, 12, 18, 23],
@@ -112,37 +133,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--against", type=Path, metavar="DIR",
                     help="a checkout whose package runs each job beside this one")
     ap.add_argument("--keep", type=Path, metavar="DIR",
-                    help="write the case files here instead of a temporary folder")
+                    help="write the case files here (DIR/simsNNN, with --against "
+                         "DIR/simsNNN/this and .../against) instead of a temporary folder")
     args = ap.parse_args(argv)
+    if args.against is not None and not (args.against / "src" / "eelpipe").is_dir():
+        ap.error(f"--against {args.against}: no src/eelpipe there")
     jobs = full_study_jobs()
-    if args.against is not None:
-        if not (args.against / "src" / "eelpipe").is_dir():
-            ap.error(f"--against {args.against}: no src/eelpipe there")
-        if args.keep is not None:
-            return run_against(args, jobs, args.keep)
-        with tempfile.TemporaryDirectory(prefix="eelpipe-jobs-") as tmp:
-            return run_against(args, jobs, Path(tmp))
-    cols = ["job", "cases", "freqs_Hz", "wall_s", "cpu_s", "estimate_s", "request_min",
-            "request_over_cpu", "request_over_wall"]
-    print("\t".join(cols), flush=True)
-    rows = []
-    with tempfile.TemporaryDirectory(prefix="eelpipe-jobs-") as tmp:
-        for j in args.jobs:
-            ids = jobs[j]
-            freqs = [parse_case_id(c)["freq_Hz"] for c in ids]
-            Es = [parse_case_id(c)["E_Pa"] for c in ids]
-            wall, cpu = run_job(ids, Path(tmp) / f"sims{j:03d}")
-            req = cost.job_runtime_min_of_ids(ids)
-            row = [f"sims{j:03d}", len(ids), "/".join(f"{f:g}" for f in sorted(set(freqs))),
-                   f"{wall:.1f}", f"{cpu:.1f}", f"{cost.job_cost_core_s(freqs, Es):.1f}", req,
-                   f"{req * 60 / cpu:.2f}", f"{req * 60 / wall:.2f}"]
-            rows.append(row)
-            print("\t".join(map(str, row)), flush=True)
+    with contextlib.ExitStack() as stack:
+        folder = args.keep if args.keep is not None else Path(stack.enter_context(
+            tempfile.TemporaryDirectory(prefix="eelpipe-jobs-")))
+        if args.against is not None:
+            return run_against(args, jobs, folder)
+        rows = run_alone(args, jobs, folder)
     if args.tsv:
         with open(args.tsv, "w", newline="") as fh:
-            w = csv.writer(fh, delimiter="\t")
-            w.writerow(cols)
-            w.writerows(rows)
+            csv.writer(fh, delimiter="\t").writerows(rows)
     return 0
 
 
