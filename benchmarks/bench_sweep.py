@@ -92,16 +92,23 @@ ENSEMBLE_SCRIPT = """
 import sys, time
 from pathlib import Path
 from threadpoolctl import threadpool_limits
-from eelpipe.results import casedata, io
-from eelpipe.run.integrate import simulate_cases
-from eelpipe.model.params import ModelParams, parse_case_id
+try:                                   # the package's layout since 2026-12-19
+    from eelpipe.results import casedata, io
+    from eelpipe.run.integrate import simulate_cases
+    from eelpipe.model.params import ModelParams, parse_case_id
+    build_case = casedata.build_case
+except ImportError:                    # the flat layout before it (MODEL_VERSION 7, early 8)
+    from eelpipe import io
+    from eelpipe.integrate import simulate_cases
+    from eelpipe.params import ModelParams, parse_case_id
+    build_case = io.build_case
 out = Path(sys.argv[1]); t_end = float(sys.argv[2]) or None; cases = sys.argv[3:]
 extra = {"speed_restarts": 0} if t_end else {}
 t0 = time.perf_counter()
 with threadpool_limits(limits=1, user_api="blas"):
     res = simulate_cases([ModelParams(**parse_case_id(c), **extra) for c in cases], t_end_s=t_end)
     for c, r in zip(cases, res):
-        io.write_case(casedata.build_case(r), out / f"{c}.nc")
+        io.write_case(build_case(r), out / f"{c}.nc")
 print(time.perf_counter() - t0)
 """
 

@@ -77,3 +77,42 @@ def test_order_five_on_a_smooth_problem():
         errs.append(np.max(np.abs(s.y[0] - g(2.0))))
     order = np.log2(errs[0] / errs[1])
     assert 4.0 < order < 6.5
+
+
+def test_a_failed_newton_attempt_is_never_repeated_bit_for_bit():
+    """After a Newton failure with the Jacobian of the current state, and another with the
+    predicted-end Jacobian, the step is halved at once: a retry with the current state's Jacobian
+    again would be the first attempt once more (same state, step, starting iterate and
+    Jacobian) and fail the same way. A constant, too-small Jacobian makes Newton diverge on long
+    steps of y' = -1e4 (y - cos t), so the solver meets many such failures (the Jacobian
+    depends on the state, so the predicted-end one differs from the current one)."""
+    lam = 1e4
+
+    def fun(t, Y):
+        return -lam * (Y - np.cos(t)[..., None])
+
+    def jac_bad(t, y):
+        return (-0.02 * lam * (1.0 + y * y))[:, :, None]
+
+    solver = radau.EnsembleRadau(_Model(fun), radau.DenseNewton(jac_bad), np.zeros(1),
+                                 np.array([[1.0]]), np.array([0.01]), rtol=np.array([1e-6]),
+                                 atol=np.array([[1e-9]]))
+    attempts = []
+    newton = solver._newton
+
+    def spy(act):
+        key = (solver.t[0], solver.h_step[0], solver.Z0[0].tobytes(),
+               solver.J.arrays["J"][0].tobytes())
+        conv, n_it, Z, rate = newton(act)
+        attempts.append((key, bool(conv[0])))
+        return conv, n_it, Z, rate
+
+    solver._newton = spy
+    while solver.status[0] == radau.RUNNING:
+        solver.step()
+    assert solver.status[0] == radau.FINISHED
+    failed = [k for k, ok in attempts if not ok]
+    assert len(failed) >= 5, "the problem should make Newton fail on long steps"
+    assert all(failed.count(k) == 1 for k in failed), "a failed attempt was repeated"
+    assert [k for k, _ok in attempts].count(failed[0]) == 1
+    np.testing.assert_allclose(solver.y[0, 0], np.cos(0.01), rtol=1e-5)

@@ -238,6 +238,7 @@ class EnsembleRadau:
         self.new_h = np.zeros(K, dtype=bool)
         self.rejected = np.zeros(K, dtype=bool)
         self.tried_predicted = np.zeros(K, dtype=bool)
+        self.pred_after_current = np.zeros(K, dtype=bool)
         self.h_step = np.zeros(K)
         self.t_new = np.zeros(K)
         self.Z0 = np.zeros((K, 3, n))
@@ -451,18 +452,27 @@ class EnsembleRadau:
                 + (self.sol_y_old[hs] - self.y[hs])[:, None, :]
         self.Z0[nh] = Z0
         self.tried_predicted[nh] = False
+        self.pred_after_current[nh] = False
         self.new_h[nh] = False
 
     def _after_newton_failure(self, nf: Array) -> None:
         """Newton failed for the cases ``nf``: a fresh Jacobian first (at the predicted end of
-        the step, then at the current state), then half the step."""
+        the step, then at the current state), then half the step.
+
+        A case whose failed attempt had the Jacobian of its current state, and whose retry with
+        the predicted-end Jacobian failed too, gets its current state's Jacobian back and half
+        the step at once: a retry with that Jacobian would repeat the first attempt bit for bit
+        (same state, step and starting iterate), and fail the same way."""
         if nf.size == 0:
             return
         self.n_newton_fail[nf] += 1
         pred = nf[~self.tried_predicted[nf] & self.has_sol[nf]]
-        cur = nf[~np.isin(nf, pred) & ~self.current_jac[nf]]
-        halve = nf[~np.isin(nf, pred) & ~np.isin(nf, cur)]
+        rest = nf[~np.isin(nf, pred)]
+        cur = rest[~self.current_jac[rest]]
+        repeat = cur[self.pred_after_current[cur]]
+        halve = rest[~np.isin(rest, cur) | np.isin(rest, repeat)]
         if pred.size:
+            self.pred_after_current[pred] = self.current_jac[pred]
             self._jac(self.t_new[pred], self.y[pred] + self.Z0[pred, -1], pred)
             self.current_jac[pred] = False
             self.tried_predicted[pred] = True
