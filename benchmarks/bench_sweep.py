@@ -19,13 +19,20 @@
     (c) are compared with. S = 60 leaves the slowest relaxing cases (time constants ~8 s)
     within ~1e-3 of their limit.
 
-Prints wall time, core-seconds, cases per minute, the full config extrapolated to 2 cores, and
-per-case agreement (max |dU|/U, |d eta|, |d zeta|, status changes) of (b) against (a) and of (a)
+Prints wall time, core-seconds, cases per minute, the full config extrapolated to 2 cores, the
+solver's work summed over the case files (steps, Newton iterations, LU factorisations,
+right-hand sides: deterministic, so they compare across runs and machines), and per-case
+agreement (max |dU|/U, |d eta|, |d zeta|, status changes) of (b) against (a) and of (a)
 against (c). Asserts nothing.
 
     python benchmarks/bench_sweep.py                      # 48 cases, seed 0
     python benchmarks/bench_sweep.py -n 96 --seed 1 --from-rest
     python benchmarks/bench_sweep.py --long 60 --from-rest-src /tmp/mv5   # the issue's table
+    python benchmarks/bench_sweep.py --no-per-process --ensemble-src /tmp/mv7 --long 60
+        # against MODEL_VERSION 7 (git worktree add /tmp/mv7 83655fa^), each with its own model
+    python benchmarks/bench_sweep.py --no-per-process --ensemble-src /tmp/mv7 \
+        --set force_scaling=absolute --set duty=0.36 --set alpha_m_s_mm=0.4
+        # the same, with this package integrating MODEL_VERSION 7's model: the solver alone
 
 BLAS is pinned to one thread per process. The machine is shared: quote ratios measured in the
 same run.
@@ -34,6 +41,7 @@ same run.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import subprocess
@@ -102,8 +110,10 @@ except ImportError:                    # the flat layout before it (MODEL_VERSIO
     from eelpipe.integrate import simulate_cases
     from eelpipe.params import ModelParams, parse_case_id
     build_case = io.build_case
-out = Path(sys.argv[1]); t_end = float(sys.argv[2]) or None; cases = sys.argv[3:]
-extra = {"speed_restarts": 0} if t_end else {}
+import json
+out = Path(sys.argv[1]); t_end = float(sys.argv[2]) or None; changes = json.loads(sys.argv[3])
+cases = sys.argv[4:]
+extra = dict(changes, **({"speed_restarts": 0} if t_end else {}))
 t0 = time.perf_counter()
 with threadpool_limits(limits=1, user_api="blas"):
     res = simulate_cases([ModelParams(**parse_case_id(c), **extra) for c in cases], t_end_s=t_end)
@@ -114,14 +124,16 @@ print(time.perf_counter() - t0)
 
 
 def ensemble(cases: list[str], out: Path, t_end_s: float = 0.0,
-             src: str | None = None) -> tuple[float, float]:
+             src: str | None = None, changes: dict | None = None) -> tuple[float, float]:
     """The cases in two processes of one ensemble run each; (wall s, core s). ``t_end_s`` > 0:
     from rest to that fixed end time, no speed restart (the long reference (d)); ``src``: the
-    package found there (PYTHONPATH) instead of the installed one."""
+    package found there (PYTHONPATH) instead of the installed one; ``changes``: parameter
+    changes of every case (``--set``)."""
     env = dict(os.environ, **({"PYTHONPATH": src} if src else {}))
     halves = [cases[0::2], cases[1::2]]
     t0 = time.perf_counter()
-    procs = [subprocess.Popen([sys.executable, "-c", ENSEMBLE_SCRIPT, str(out), str(t_end_s), *h],
+    procs = [subprocess.Popen([sys.executable, "-c", ENSEMBLE_SCRIPT, str(out), str(t_end_s),
+                               json.dumps(changes or {}), *h],
                               stdout=subprocess.PIPE, text=True, env=env) for h in halves if h]
     core = 0.0
     for pr in procs:
@@ -130,6 +142,10 @@ def ensemble(cases: list[str], out: Path, t_end_s: float = 0.0,
             raise SystemExit("ensemble process failed")
         core += float(stdout.split()[-1])
     return time.perf_counter() - t0, core
+
+
+#: the solver's work counters of a case file (deterministic, unlike the times)
+WORK_COUNTERS = ("n_steps", "n_newton_iter", "nlu", "nfev")
 
 
 def metrics(folder: Path, cases: list[str]) -> dict[str, dict]:
@@ -142,6 +158,8 @@ def metrics(folder: Path, cases: list[str]) -> dict[str, dict]:
         rows[c] = {"status": ds.attrs["status"], "U": m.get("speed_BL_per_s"),
                    "eta": m.get("efficiency"), "zeta": m.get("traveling_index"),
                    "t_end": float(ds.attrs["t_end_s"])}
+        for k in WORK_COUNTERS:
+            rows[c][k] = float(ds.attrs.get(k, np.nan))
     return rows
 
 
@@ -190,7 +208,16 @@ def main() -> None:
                     "no stop (the converged reference)")
     ap.add_argument("--no-per-process", action="store_true",
                     help="skip (a) (then (b) is compared with (c))")
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="a parameter change for this package's ensembles (b) and the long "
+                    "reference (d), repeatable: e.g. another MODEL_VERSION's model, so that (b) "
+                    "and (e) integrate the same equations")
     args = ap.parse_args()
+    from eelpipe.commands.simulate import set_changes
+
+    changes = set_changes(args.set)
+    if changes and not args.no_per_process:
+        ap.error("--set applies to the ensembles only; add --no-per-process")
     everything = full_config_cases()
     rng = np.random.default_rng(args.seed)
     sample = sorted(rng.choice(everything, size=min(args.n, len(everything)), replace=False))
@@ -204,7 +231,7 @@ def main() -> None:
         timing = {}
         if not args.no_per_process:
             timing["per-process"] = per_process(sample, dirs["per-process"], [])
-        timing["ensemble"] = ensemble(sample, dirs["ensemble"])
+        timing["ensemble"] = ensemble(sample, dirs["ensemble"], changes=changes)
         if args.ensemble_src:
             timing["ensemble-prev"] = ensemble(sample, dirs["ensemble-prev"],
                                                src=str(Path(args.ensemble_src) / "src"))
@@ -217,7 +244,7 @@ def main() -> None:
         elif args.from_rest:
             timing["from-rest"] = per_process(sample, dirs["from-rest"], FROM_REST)
         if args.long > 0:
-            timing["long"] = ensemble(sample, dirs["long"], args.long)
+            timing["long"] = ensemble(sample, dirs["long"], args.long, changes=changes)
         rows = {k: metrics(dirs[k], sample) for k in timing}
     print(f"{'path':<12} {'wall s':>8} {'core s':>8} {'cases/min':>10} {'full config, 2 cores':>22}"
           f" {'mean t_end s':>13}")
@@ -225,11 +252,18 @@ def main() -> None:
         t_end = np.mean([r["t_end"] for r in rows[k].values()])
         print(f"{k:<12} {wall:8.1f} {core:8.1f} {60 * len(sample) / wall:10.1f} "
               f"{wall * n_full / len(sample) / 60:19.1f} min {t_end:13.2f}")
+    print(f"{'path':<12} " + " ".join(f"{k:>14}" for k in WORK_COUNTERS)
+          + "   (sums over the sample's case files)")
+    for k in timing:
+        sums = [sum(r[c] for r in rows[k].values()) for c in WORK_COUNTERS]
+        print(f"{k:<12} " + " ".join(f"{v:14.0f}" for v in sums))
     for k, (wall, core) in timing.items():
         if k not in ("ensemble", "long"):
             print(f"  ensemble is {wall / timing['ensemble'][0]:.2f}x faster than {k} in wall "
                   f"time ({core / timing['ensemble'][1]:.2f}x in core-seconds)")
     print("agreement:")
+    if "ensemble-prev" in rows:
+        agreement(rows["ensemble"], rows["ensemble-prev"], "ensemble vs ensemble-prev")
     if "per-process" in rows:
         agreement(rows["ensemble"], rows["per-process"], "ensemble vs per-process")
     if "from-rest" in rows:
