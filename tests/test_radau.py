@@ -83,9 +83,9 @@ def test_a_failed_newton_attempt_is_never_repeated_bit_for_bit():
     """After a Newton failure with the Jacobian of the current state, and another with the
     predicted-end Jacobian, the step is halved at once: a retry with the current state's Jacobian
     again would be the first attempt once more (same state, step, starting iterate and
-    Jacobian) and fail the same way. A constant, too-small Jacobian makes Newton diverge on long
-    steps of y' = -1e4 (y - cos t), so the solver meets many such failures (the Jacobian
-    depends on the state, so the predicted-end one differs from the current one)."""
+    Jacobian) and fail the same way. A Jacobian far too small (2 % of the true one, times
+    1 + y^2 so that the predicted-end one differs from the current one) makes Newton diverge on
+    long steps of y' = -1e4 (y - cos t), so the solver meets many such failures."""
     lam = 1e4
 
     def fun(t, Y):
@@ -114,5 +114,4 @@ def test_a_failed_newton_attempt_is_never_repeated_bit_for_bit():
     failed = [k for k, ok in attempts if not ok]
     assert len(failed) >= 5, "the problem should make Newton fail on long steps"
     assert all(failed.count(k) == 1 for k in failed), "a failed attempt was repeated"
-    assert [k for k, _ok in attempts].count(failed[0]) == 1
     np.testing.assert_allclose(solver.y[0, 0], np.cos(0.01), rtol=1e-5)

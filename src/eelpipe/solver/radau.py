@@ -238,6 +238,7 @@ class EnsembleRadau:
         self.new_h = np.zeros(K, dtype=bool)
         self.rejected = np.zeros(K, dtype=bool)
         self.tried_predicted = np.zeros(K, dtype=bool)
+        # the predicted-end retry followed an attempt with the current state's Jacobian
         self.pred_after_current = np.zeros(K, dtype=bool)
         self.h_step = np.zeros(K)
         self.t_new = np.zeros(K)
