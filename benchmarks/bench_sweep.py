@@ -29,7 +29,7 @@ against (c). Asserts nothing.
     python benchmarks/bench_sweep.py -n 96 --seed 1 --from-rest
     python benchmarks/bench_sweep.py --long 60 --from-rest-src /tmp/mv5   # the issue's table
     python benchmarks/bench_sweep.py --no-per-process --ensemble-src /tmp/mv7 --long 60
-        # against MODEL_VERSION 7 (git worktree add /tmp/mv7 83655fa^), each with its own model
+        # against MODEL_VERSION 7 (git worktree add /tmp/mv7 7414def), each with its own model
     python benchmarks/bench_sweep.py --no-per-process --ensemble-src /tmp/mv7 \
         --set force_scaling=absolute --set duty=0.36 --set alpha_m_s_mm=0.4
         # the same, with this package integrating MODEL_VERSION 7's model: the solver alone
@@ -214,8 +214,12 @@ def main() -> None:
                     "and (e) integrate the same equations")
     args = ap.parse_args()
     from eelpipe.commands.simulate import set_changes
+    from eelpipe.model.params import ParameterError
 
-    changes = set_changes(args.set)
+    try:
+        changes = set_changes(args.set)
+    except ParameterError as exc:
+        ap.error(str(exc))
     if changes and not args.no_per_process:
         ap.error("--set applies to the ensembles only; add --no-per-process")
     everything = full_config_cases()
