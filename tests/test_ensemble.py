@@ -75,13 +75,13 @@ def test_reference_solver_is_refused_in_an_ensemble():
 # restart (integrate._CaseRun._restart -> EnsembleRadau.restart of some cases of the batch) and
 # the steady stop (the case retires while its batch-mates run on). Here a case does both, beside
 # two cases of other cost that end at other times. Half-second spans (steady_span_s = 0.5, so
-# m = 1 cycle at 2 Hz) make the restart come at 1.5 s instead of 3 s; measured alone
-# (MODEL_VERSION 8): the target stops steady at 4.5 s after restarts at 1.5 and 3.0 s (280
-# steps), the 3 Hz mate (m = 2) stops steady at 5.33 s after restarts from 2 s on, the 1 Hz mate
-# runs to its t_max_s = 2.5 s (not_steady, last whole cycle at 2 s); 15 s for this test. With
-# EnsembleRadau.restart() mutated to also clear every batch-mate's step history (h_abs_old,
-# err_old) this test fails (the 1 Hz mate takes 216 steps in the batch instead of its 220 alone)
-# while the t_end_s tests above pass.
+# m = 1 cycle at 2 Hz) make the restarts come from 0.5 s on; measured alone (MODEL_VERSION 9,
+# force-balance restarts): the target stops steady at 3.5 s after its last restart at 2.0 s
+# (246 steps), the 3 Hz mate (m = 2) stops steady at 4.67 s after its last restart at 2.33 s,
+# the 1 Hz mate restarts at 1.0 s and runs to its t_max_s = 2.5 s (not_steady, last whole cycle
+# at 2 s); 15 s for this test. With EnsembleRadau.restart() mutated to also clear every
+# batch-mate's step history (h_abs_old, err_old) this test fails (the 1 Hz mate takes 222 steps
+# in the batch instead of its 225 alone) while the t_end_s tests above pass.
 SPAN = {"steady_span_s": 0.5}
 RESTART_TARGET = ModelParams(E_Pa=1e4, D=0.11, freq_Hz=2.0, **SPAN)
 RESTART_MATES = [ModelParams(E_Pa=1e4, D=0.05, freq_Hz=3.0, **SPAN),
@@ -108,7 +108,7 @@ def test_a_case_with_a_speed_restart_and_a_steady_stop_gets_the_same_bits_in_a_b
     assert target.stats["speed_restart_dU_m_s"] != 0.0
     # ... while the 3 Hz mate runs on past the target's last restart, restarts itself before the
     # target stops and stops steady after it; the 1 Hz mate ends at t_max_s, after the target's
-    # first restart (cycle 3m = 3, 1.5 s) and before its stop
+    # third cycle (1.5 s) and before its stop
     assert mate3.status == "ok" and mate3.message.startswith("steady after"), mate3.message
     assert target.stats["speed_restart_t_s"] < mate3.stats["t_end_s"]
     assert mate3.stats["speed_restart_t_s"] < target.stats["t_end_s"]

@@ -1,5 +1,6 @@
 """Short swimming runs of the full model (Hill muscle, water on)."""
 
+import functools
 import json
 import subprocess
 import sys
@@ -11,6 +12,7 @@ import xarray as xr
 from eelpipe.model.params import ModelParams
 from eelpipe.results import casedata, io
 from eelpipe.run.integrate import simulate_case
+from eelpipe.run.restart import force_free_speed_change
 from eelpipe.run.steady import remaining_speed_change
 
 F_HZ = 1.0
@@ -166,7 +168,8 @@ def test_a_run_that_settles_does_not_depend_on_t_max():
     """t_max_s only bounds runs that do not settle: a run that stops at its steady criterion gives
     the same samples whatever the bound (so raising the default from 40 to 60 s changed only the
     cases that had ended not_steady)."""
-    p = ModelParams(freq_Hz=2.0, t_min_s=1.0, min_cycles=2, avg_cycles=1, steady_tol=0.5)
+    p = ModelParams(freq_Hz=2.0, t_min_s=1.0, min_cycles=2, avg_cycles=1, steady_tol=0.5,
+                    speed_restarts=0)
     a = simulate_case(p.replace(t_max_s=3.0))
     b = simulate_case(p.replace(t_max_s=6.0))
     assert a.status == b.status == "ok"
@@ -175,28 +178,45 @@ def test_a_run_that_settles_does_not_depend_on_t_max():
     np.testing.assert_array_equal(a.y, b.y)
 
 
+@functools.lru_cache(maxsize=None)
+def _relaxed_from_rest(case):
+    """80 s from rest with no restart and no stop (the converged reference)."""
+    return simulate_case(ModelParams(**dict(case), speed_restarts=0), t_end_s=80.0)
+
+
 @pytest.mark.slow
+@pytest.mark.parametrize("rule", ["force_balance", "aitken"])
 @pytest.mark.parametrize("case", [{"freq_Hz": 1.0}, {"freq_Hz": 5.0},
                                   {"E_Pa": 1.0e6, "D": 0.05, "freq_Hz": 3.5}],
                          ids=["baseline", "f5", "stiff_slow_relaxing"])
-def test_speed_restart_reaches_the_steady_state_of_a_run_from_rest(case):
-    """The Aitken speed restart and the extrapolated steady criterion (docs/model.md §4.3)
+def test_speed_restart_reaches_the_steady_state_of_a_run_from_rest(case, rule):
+    """Both speed-restart rules and the extrapolated steady criterion (docs/model.md §4.3)
     change the way to the periodic orbit, not the orbit: U, eta, zeta within eelpipe check's
     tolerances of an 80 s run from rest with no stop, in far fewer simulated seconds. At 5 Hz
     and in the stiff case the speed relaxes slowly (time constants of ~8 s: a 40 s run from
     rest is still 0.6 % low at 5 Hz); MODEL_VERSION 6's criterion (|U(k) - U(k-m)| <=
-    steady_tol U) stopped the stiff case 1.1 % low, beyond the speed tolerance."""
-    p = ModelParams(**case)
+    steady_tol U) stopped the stiff case 1.1 % low, beyond the speed tolerance. On the 80 s
+    run's last cycle, a periodic orbit, the force-balance rule predicts no change."""
+    p = ModelParams(**case, speed_restart_rule=rule,
+                    **({"speed_restarts": 2} if rule == "aitken" else {}))
     fast = simulate_case(p)
     assert fast.status == "ok", fast.message
     assert fast.stats["speed_restart_dU_m_s"] != 0.0                 # a restart happened
     assert f"over {p.span_cycles} cycle(s)" in fast.message
-    slow = simulate_case(p.replace(speed_restarts=0), t_end_s=80.0)
+    slow = _relaxed_from_rest(tuple(sorted(case.items())))
     a, b = io.scalar_metrics(casedata.build_case(fast)), io.scalar_metrics(casedata.build_case(slow))
     assert fast.stats["t_end_s"] < 0.15 * slow.stats["t_end_s"]
     assert a["speed_BL_per_s"] == pytest.approx(b["speed_BL_per_s"], rel=5e-3)
     assert a["efficiency"] == pytest.approx(b["efficiency"], abs=5e-3)
     assert a["traveling_index"] == pytest.approx(b["traveling_index"], abs=1e-2)
+    # the orbit is force-free: the restart's fixed point is the periodic orbit itself
+    ch, T = slow.chain, slow.params.period_s
+    sel = slow.t >= slow.t_cycle[-2] - 1e-9
+    x, y = ch.com(slow.y[sel][:, :ch.nq])
+    d = np.array([x[-1] - x[0], y[-1] - y[0]])
+    U = float(np.hypot(*d)) / T
+    dU = force_free_speed_change(ch, slow.t[sel], slow.y[sel], d / np.hypot(*d), U)
+    assert abs(dU) < 0.2 * p.steady_tol * U
 
 
 def test_remaining_speed_change_sees_a_slow_approach():

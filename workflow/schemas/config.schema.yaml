@@ -471,9 +471,20 @@ properties:
         type: number
         exclusiveMinimum: 0.0
       speed_restarts:
-        description: "Aitken restarts of the forward speed (docs/model.md §4.3): at a cycle that is not steady, from cycle 3 m on and 2 m + 1 cycles after the last restart, the cycle speeds U(k-2m), U(k-m), U(k) are extrapolated (Aitken delta^2) and the body's velocity is shifted along the swimming direction by the predicted remaining change; 0 = relax from rest; default 2"
+        description: "at most this many speed restarts (docs/model.md §4.3, rule: speed_restart_rule); 0 = relax from rest. MODEL_VERSION 8 = 2 restarts with the rule 'aitken'; default 8"
         type: integer
         minimum: 0
+      speed_restart_rule:
+        description: "how a speed restart sets the forward speed (docs/model.md §4.3): 'force_balance' = at the end of every cycle from cycle m on, the speed at which the last cycle's motion feels no mean water force along the swimming direction (eelpipe.run.restart), until that change is below steady_tol; 'aitken' = from cycle 3 m on and 2 m + 1 cycles after the last restart, the cycle speeds U(k-2m), U(k-m), U(k) extrapolated (Aitken delta^2; MODEL_VERSION 6-8). Either way the body's velocity is shifted along the swimming direction and the analysis window lies after the last restart; default 'force_balance'"
+        enum: ["force_balance", "aitken"]
+      speed_restart_from_s:
+        description: "speed_restart_rule = force_balance: the first prediction at the end of cycle ceil(speed_restart_from_s f) (at least the first; the undulation builds up in it) [s]; default 1.0"
+        type: number
+        minimum: 0.0
+      speed_restart_tol:
+        description: "speed_restart_rule = force_balance: a restart only when the predicted change of the speed exceeds this (relative); the run is steady when it is at most steady_tol (docs/model.md §4.3); default 0.002"
+        type: number
+        minimum: 0.0
       avg_cycles:
         description: "minimum number of whole cycles averaged for the metrics: the analysis window is max(avg_cycles, m) cycles, m = ceil(steady_span_s f), so it spans at least steady_span_s; default 1"
         type: integer

@@ -329,6 +329,25 @@ class Chain:
         vx, vy = self.velocities(q, qd)
         return 0.5 * ((vx**2 + vy**2) @ self.m) + 0.5 * (qd[..., 2:] ** 2 @ self.J)
 
+    def water_force(self, q: Array, qd: Array, dv_m_s: Array | None = None,
+                    ) -> tuple[Array, Array]:
+        """Net water force on the whole body (F_x, F_y) in N, shape (...,), for q and qd of
+        shape (..., N+2): the sum over links of h W_i (Taylor's law, §2, the right-hand side's
+        ``vn_eps``), with every link's velocity shifted by ``dv_m_s`` (2,) m/s if given (a
+        uniform change of the swimming speed). The only external force on the chain, so its
+        cycle mean is zero on a periodic orbit (§4.3, the force-balance speed restart)."""
+        if not self.fluid:
+            zero = np.zeros(q.shape[:-1])
+            return zero, zero.copy()
+        vx, vy = self.velocities(q, qd)
+        if dv_m_s is not None:
+            vx, vy = vx + dv_m_s[0], vy + dv_m_s[1]
+        phi = q[..., 2:]
+        p = self.p
+        Wx, Wy = taylor_force(vx, vy, np.cos(phi), np.sin(phi), self.radius, p.rho_f_kg_m3,
+                              p.mu_f_Pa_s, p.C_D, p.C_T, p.vn_eps_m_s)
+        return self.link_m * Wx.sum(axis=-1), self.link_m * Wy.sum(axis=-1)
+
     def mass_matrix(self, phi: Array) -> Array:
         """M(q) (N+2, N+2) at link angles ``phi`` (§1.5)."""
         return mass_matrix(np.cos(phi), np.sin(phi), self.consts)

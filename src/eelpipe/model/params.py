@@ -212,13 +212,28 @@ class ModelParams:
                               "and of the speed restart: m = ceil(steady_span_s f) cycles (one "
                               "cycle at f <= 1 Hz, five at 5 Hz)", minimum=0.0,
                               exclusive_min=True)
-    speed_restarts: int = _p(2, "1", "Aitken restarts of the forward speed (docs/model.md §4.3): "
-                             "at a cycle that is not steady, from cycle 3 m on and 2 m + 1 "
-                             "cycles after the last restart, the cycle speeds U(k-2m), U(k-m), "
-                             "U(k) are extrapolated (Aitken delta^2) and the body's velocity is "
-                             "shifted along the swimming direction by the predicted remaining "
-                             "change; 0 = relax from rest",
-                             minimum=0)
+    speed_restarts: int = _p(8, "1", "at most this many speed restarts (docs/model.md §4.3, "
+                             "rule: speed_restart_rule); 0 = relax from rest. MODEL_VERSION 8 "
+                             "= 2 restarts with the rule 'aitken'", minimum=0)
+    speed_restart_rule: str = _p("force_balance", "", "how a speed restart sets the forward "
+                                 "speed (docs/model.md §4.3): 'force_balance' = at the end of "
+                                 "every cycle from cycle m on, the speed at which the last "
+                                 "cycle's motion feels no mean water force along the swimming "
+                                 "direction (eelpipe.run.restart), until that change is below "
+                                 "steady_tol; 'aitken' = from cycle 3 m on and 2 m + 1 cycles "
+                                 "after the last restart, the cycle speeds U(k-2m), U(k-m), "
+                                 "U(k) extrapolated (Aitken delta^2; MODEL_VERSION 6-8). Either "
+                                 "way the body's velocity is shifted along the swimming "
+                                 "direction and the analysis window lies after the last restart",
+                                 choices=("force_balance", "aitken"))
+    speed_restart_from_s: float = _p(1.0, "s", "speed_restart_rule = force_balance: the first "
+                                     "prediction at the end of cycle ceil(speed_restart_from_s "
+                                     "f) (at least the first; the undulation builds up in it)",
+                                     minimum=0.0)
+    speed_restart_tol: float = _p(2.0e-3, "1", "speed_restart_rule = force_balance: a restart "
+                                  "only when the predicted change of the speed exceeds this "
+                                  "(relative); the run is steady when it is at most steady_tol "
+                                  "(docs/model.md §4.3)", minimum=0.0)
     avg_cycles: int = _p(1, "1", "minimum number of whole cycles averaged for the metrics: the "
                          "analysis window is max(avg_cycles, m) cycles, m = ceil(steady_span_s "
                          "f), so it spans at least steady_span_s",

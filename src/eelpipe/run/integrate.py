@@ -39,6 +39,7 @@ from ..model.chain import Chain, ChainBlowUp, ChainEnsemble
 from ..model.newton import StageNewton
 from ..model.params import ModelParams
 from ..solver.radau import FAILED, RUNNING, EnsembleRadau
+from .restart import force_free_speed_change
 from .status import Status
 from .steady import steady_stop
 
@@ -119,6 +120,7 @@ class _CaseRun:
         self.m_span = p.span_cycles
         self.k_ref = 0                          # cycle of the last applied speed restart
         self.n_restarts = 0
+        self.y_start = y0.copy()                # state at the start of the current cycle
         self.restarts: list[tuple[float, float]] = []
         self.pending_restart: tuple[float, Array] | None = None
 
@@ -164,9 +166,13 @@ class _CaseRun:
                 continue
             if self._steady(k, tk):
                 break
-            restart = self._restart(k, tk, yk, d)
+            restart = self._restart(k, tk, yk, d, dense)
             if restart is not None:
+                self.y_start = restart[1]
                 break
+            if self.done:
+                break
+            self.y_start = yk
         dt = p.dt_out_s
         t_stop = t_new if restart is None else restart[0]
         last_n = int(np.floor(t_stop / dt + 1e-9))
@@ -195,19 +201,105 @@ class _CaseRun:
         return True
 
     def _restart(self, k: int, tk: float, yk: Array, d: Array,
-                 ) -> tuple[float, Array] | None:
-        """Speed restart (docs/model.md §4.3) at the end of a cycle k that is not steady, from
-        cycle 3m on and 2m + 1 cycles after the last applied restart (three clean span points):
-        extrapolate the cycle speed (Aitken delta^2 on U(k-2m), U(k-m), U(k)) and return (t_k,
-        state with the velocity shifted along the last cycle's COM displacement by the
-        predicted remaining change), or None when the approach is not a monotone contraction,
-        the change is negligible or implausible, ``speed_restarts`` are used up or no analysis
-        window fits before ``t_max_s``."""
-        p, m = self.p, self.m_span
-        if self.n_restarts >= p.speed_restarts or k < max(3 * m, self.k_ref + 1 + 2 * m):
+                 dense: Callable[[Array], Array]) -> tuple[float, Array] | None:
+        """Speed restart (docs/model.md §4.3) at the end of a cycle k that is not steady, by
+        ``speed_restart_rule``: (t_k, the state with the body's velocity shifted along the last
+        cycle's COM displacement ``d``), or None. The force-balance rule may instead finish the
+        case as steady."""
+        if self.p.speed_restart_rule == "aitken":
+            if not self._may_restart(tk, self.p.analysis_cycles):
+                return None
+            return self._aitken_restart(k, tk, yk, d)
+        return self._force_balance(k, tk, yk, d, dense)
+
+    def _may_restart(self, tk: float, cycles_after: int) -> bool:
+        """Restarts left, and room for ``cycles_after`` cycles after one at ``tk`` (an analysis
+        window, so that a run that ends at ``t_max_s`` has one after its last restart)."""
+        return self.n_restarts < self.p.speed_restarts and \
+            tk + cycles_after * self.T <= self.t_bound + 1e-9
+
+    def _force_balance(self, k: int, tk: float, yk: Array, d: Array,
+                       dense: Callable[[Array], Array]) -> tuple[float, Array] | None:
+        """The force-balance rule (docs/model.md §4.3, :mod:`eelpipe.run.restart`) at the end
+        of a cycle k >= m: dU, the speed change at which cycle k's motion feels no mean water
+        force along the swimming direction, is the predicted remaining change of the speed.
+        Steady (the case finishes ``ok``) when |dU| <= ``steady_tol`` U(k) and a settling cycle
+        and a whole analysis window lie after the last restart; a restart by dU when |dU| >
+        ``speed_restart_tol`` U(k); otherwise nothing (the next cycle predicts again, and the
+        three-point criterion still applies). Nothing either when there is no such speed or
+        the body does not swim (U(k) and U(k) + dU below ``steady_floor_BL_per_s``: the
+        steady test's floor decides)."""
+        p = self.p
+        if k < max(1, int(np.ceil(p.speed_restart_from_s * p.freq_Hz - 1e-9))):
             return None
-        if tk + p.analysis_cycles * self.T > self.t_bound + 1e-9:
-            return None                        # no room left for an analysis window after it
+        dist = float(np.hypot(*d))
+        U = dist / self.T
+        if not U > 0.0:
+            return None
+        e = d / dist
+        t_s, y_s = self._cycle_samples(tk, yk, dense)
+        dU = force_free_speed_change(self.chain, t_s, y_s, e, U)
+        if dU is None or max(U, U + dU) < p.steady_floor_BL_per_s * p.length_m:
+            return None
+        change = abs(dU) / U
+        if change <= p.steady_tol and k >= self.k_ref + 1 + p.analysis_cycles:
+            self.finish(Status.OK, (
+                f"steady after {k} cycles: the force balance of the last cycle predicts a "
+                f"remaining change of the speed of {dU / U:+.2e} (tol {p.steady_tol})"))
+            return None
+        if change > p.speed_restart_tol and self._may_restart(tk, 1 + p.analysis_cycles):
+            return self._apply_restart(k, tk, yk, dU, e)
+        return None
+
+    def _cycle_samples(self, tk: float, yk: Array, dense: Callable[[Array], Array],
+                       ) -> tuple[Array, Array]:
+        """Times (n,) and states (n, n_state) over the cycle [t_(k-1), t_k] that ends at ``tk``
+        in this step: its start state (after a restart, the restarted one), the output samples
+        strictly inside (stored ones, the rest from this step's ``dense`` output) and ``yk``."""
+        dt = self.p.dt_out_s
+        t0 = self.t_cyc[-2]
+        n_lo = int(np.floor(t0 / dt + 1e-9)) + 1           # first sample after t0
+        n_hi = int(np.ceil(tk / dt - 1e-9)) - 1            # last sample before tk
+        ts, ys = [np.array([t0])], [self.y_start[None, :]]
+        stored_t, stored_y = [], []
+        for tt, yy in zip(reversed(self.t_samples), reversed(self.y_samples), strict=True):
+            keep = (tt > t0 + 1e-12) & (tt < tk - 1e-12)
+            stored_t.append(tt[keep])
+            stored_y.append(yy[keep])
+            if tt.size and tt[0] <= t0 + 1e-12:
+                break
+        ts += stored_t[::-1]
+        ys += stored_y[::-1]
+        n_dense = np.arange(max(n_lo, self.next_n), n_hi + 1)
+        if n_dense.size:
+            ts.append(n_dense * dt)
+            ys.append(dense(n_dense * dt))
+        ts.append(np.array([tk]))
+        ys.append(yk[None, :])
+        return np.concatenate(ts), np.concatenate(ys, axis=0)
+
+    def _apply_restart(self, k: int, tk: float, yk: Array, dU: float, e: Array,
+                       ) -> tuple[float, Array]:
+        """The restarted state at t_k: every link's velocity shifted by dU e."""
+        y = yk.copy()
+        nq = self.chain.nq
+        y[nq:nq + 2] += dU * e                 # a uniform velocity shift of every link
+        self.k_ref = k                         # the analysis window starts after this restart
+        self.n_restarts += 1
+        self.restarts.append((tk, dU))
+        return tk, y
+
+    def _aitken_restart(self, k: int, tk: float, yk: Array, d: Array,
+                        ) -> tuple[float, Array] | None:
+        """Aitken speed restart (docs/model.md §4.3) at the end of a cycle k that is not
+        steady, from cycle 3m on and 2m + 1 cycles after the last applied restart (three clean
+        span points): extrapolate the cycle speed (Aitken delta^2 on U(k-2m), U(k-m), U(k)) and
+        return (t_k, state with the velocity shifted along the last cycle's COM displacement by
+        the predicted remaining change), or None when the approach is not a monotone
+        contraction or the change is negligible or implausible."""
+        p, m = self.p, self.m_span
+        if k < max(3 * m, self.k_ref + 1 + 2 * m):
+            return None
         U0, U1, U2 = (self.cycle_speeds[j - 1] for j in (k - 2 * m, k - m, k))
         d1, d2 = U1 - U0, U2 - U1
         # only a monotone, contracting approach is extrapolated
@@ -217,13 +309,7 @@ class _CaseRun:
         if abs(dU) <= p.steady_tol * U2 or abs(dU) > 5.0 * U2:
             return None
         e = d / max(float(np.hypot(*d)), 1e-300)
-        y = yk.copy()
-        nq = self.chain.nq
-        y[nq:nq + 2] += dU * e                 # a uniform velocity shift of every link
-        self.k_ref = k                         # the analysis window starts after this restart
-        self.n_restarts += 1
-        self.restarts.append((tk, dU))
-        return tk, y
+        return self._apply_restart(k, tk, yk, dU, e)
 
     def result(self, solver: EnsembleRadau, i: int) -> SimResult:
         t_all = np.concatenate(self.t_samples)
