@@ -7,7 +7,8 @@ import pytest
 from eelpipe.model.chain import Chain
 from eelpipe.model.params import ModelParams
 from eelpipe.run.integrate import simulate_case
-from eelpipe.run.restart import force_free_speed_change, mean_forward_water_force
+from eelpipe.run.restart import (force_free_speed_change, mean_forward_water_force,
+                                 momentum_change_rate)
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +55,9 @@ def test_the_mean_water_force_over_a_cycle_is_the_bodys_change_of_momentum(from_
     assert lateral == pytest.approx(ch.M_tot * (dV @ n) / T, abs=1e-3 * abs(forward))
 
 
-def test_the_predicted_speed_change_makes_the_cycle_force_free(from_rest):
+def test_the_predicted_speed_change_cancels_the_cycles_change_of_momentum(from_rest):
+    """The restart's speed change shifts the cycle's mean water force by minus the body's
+    measured rate of change of momentum: at U + dU the cycle's motion would not accelerate."""
     res = from_rest
     ch, T = res.chain, res.params.period_s
     t, y = _cycle(res, 2)
@@ -63,7 +66,9 @@ def test_the_predicted_speed_change_makes_the_cycle_force_free(from_rest):
     dU = force_free_speed_change(ch, t, y, e, U)
     assert dU is not None and dU > 0.0                      # still too slow after 2 s
     F0 = mean_forward_water_force(ch, t, y, e, 0.0)
-    assert abs(mean_forward_water_force(ch, t, y, e, dU)) < 1e-9 * F0
+    dP = momentum_change_rate(ch, y, e, T)
+    assert dP == pytest.approx(F0, rel=1e-3)                 # the momentum balance, as above
+    assert mean_forward_water_force(ch, t, y, e, dU) - F0 == pytest.approx(-dP, rel=1e-9)
     # the force falls with the speed, so that root is the only one above rest
     grid = np.linspace(-U, U + 3.0 * dU, 9)
     F = [mean_forward_water_force(ch, t, y, e, g) for g in grid]
@@ -71,29 +76,27 @@ def test_the_predicted_speed_change_makes_the_cycle_force_free(from_rest):
 
 
 def test_a_body_that_makes_no_thrust_has_no_force_free_speed():
-    """A straight body coasting obliquely to its axis feels only drag (nothing pushes it at rest;
-    Taylor's tangential force needs a normal velocity, so not along the axis), and a dry body
-    feels nothing: no restart speed in either case."""
+    """A straight body at rest feels no water force and keeps its momentum: nothing pushes it,
+    so there is no speed to restart it at; a dry body feels no water at all."""
     ch = Chain(ModelParams())
     t = np.linspace(0.0, 1.0, 11)
-    v = np.array([-0.08, -0.06])                            # 0.1 m/s, 37 degrees off the axis
     y = np.tile(ch.initial_state(), (t.size, 1))
-    y[:, ch.nq:ch.nq + 2] = v                               # no rotation
-    y[:, :2] += t[:, None] * v
-    e = v / np.hypot(*v)
-    assert mean_forward_water_force(ch, t, y, e, 0.0) < 0.0     # drag
-    assert force_free_speed_change(ch, t, y, e, 0.1) is None
+    e = np.array([-1.0, 0.0])
+    assert mean_forward_water_force(ch, t, y, e, 0.0) == 0.0
+    assert force_free_speed_change(ch, t, y, e, 0.0) is None
     dry = Chain(ModelParams(fluid=False))
+    y[:, dry.nq] = -0.1                                     # even when it moves
     assert force_free_speed_change(dry, t, y, e, 0.1) is None
 
 
-def test_force_balance_restarts_stop_once_the_change_is_within_steady_tol():
-    """The baseline: restarts at the ends of cycles 1 and 2 (m = 1 at 1 Hz), none after the
-    first change below steady_tol, and the steady stop three cycles after the last restart."""
+def test_force_balance_restarts_and_steady_stop_on_the_baseline():
+    """The baseline (m = 1 cycle at 1 Hz): restarts from the end of cycle 1 on, and the steady
+    stop by the force balance a settling cycle and a one-cycle window after the last one."""
     p = ModelParams()
     res = simulate_case(p)
-    assert res.status == "ok" and res.message.startswith("steady after"), res.message
+    assert res.status == "ok", res.message
+    assert res.message.startswith("steady after") and "force balance" in res.message
     t_restart = res.stats["speed_restart_t_s"]
     assert t_restart in (1.0, 2.0, 3.0)
-    assert res.stats["t_end_s"] == pytest.approx(t_restart + 3.0)
+    assert res.stats["t_end_s"] == pytest.approx(t_restart + 2.0)
     assert res.stats["speed_restart_dU_m_s"] > 0.0          # from rest the body is too slow

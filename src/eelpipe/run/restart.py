@@ -1,13 +1,19 @@
-"""The force-balance speed restart (docs/model.md §4.3): the forward speed at which the last
-cycle's body motion would feel no net water force.
+"""The force-balance speed restart (docs/model.md §4.3): from the last cycle's motion and its
+change of momentum, the forward speed at which that motion would neither speed up nor slow down.
 
-Water is the only external force on the chain, so on a periodic orbit the cycle mean of the net
-water force is zero. During the approach from rest it is not: the body is too slow, and the mean
-force accelerates it. Given the states sampled over the last cycle, :func:`force_free_speed_change`
-finds the uniform change dU of every link's velocity along the swimming direction e at which
-that cycle's mean water force along e vanishes. The shape of the motion is held as it was; it
-adapts to the new speed within a cycle or two, so a few such restarts bring a run to its
-periodic orbit (their fixed point is the orbit itself: there dU = 0).
+Water is the only external force on the chain, so over a cycle the mean net water force is the
+body's change of momentum, M dV / T, and on a periodic orbit both are zero. During the approach
+from rest the body is too slow and the mean force accelerates it. Given the states sampled over
+the last cycle, :func:`force_free_speed_change` finds the uniform change dU of every link's
+velocity along the swimming direction e that changes that cycle's mean water force along e by
+-M dV.e / T: the speed at which the cycle's momentum would not change. The shape of the motion is
+held as it was; it adapts to the new speed within a cycle or two, so a few such restarts bring a
+run to its periodic orbit (their fixed point is the orbit itself: there dV = 0 and dU = 0).
+
+Measuring dV instead of assuming the mean force equals M dV / T makes the fixed point the orbit
+the integrator actually follows: at its tolerance the computed motion's momentum balance holds to
+a few 1e-4 of the forces (tests/test_restart.py), which at 0.5 Hz amounts to a quarter of a per
+cent of the speed, more than the steady test's tolerance (docs/model-choices.md §14).
 """
 
 from __future__ import annotations
@@ -35,25 +41,39 @@ def mean_forward_water_force(chain: Chain, t_s: Array, y: Array, direction: Arra
     return float(np.trapezoid(f, t_s) / (t_s[-1] - t_s[0]))
 
 
+def momentum_change_rate(chain: Chain, y: Array, direction: Array, duration_s: float) -> float:
+    """M (V_end - V_start).e / duration (N): the body's change of momentum along ``direction``
+    between the first and the last of the states ``y`` (n, n_state), per unit time."""
+    nq = chain.nq
+    vx, vy = chain.velocities(y[[0, -1], :nq], y[[0, -1], nq:2 * nq])
+    P = np.stack([vx @ chain.m, vy @ chain.m], axis=-1) @ direction     # (2,) kg m/s
+    return float(P[1] - P[0]) / duration_s
+
+
 def force_free_speed_change(chain: Chain, t_s: Array, y: Array, direction: Array,
                             U_m_s: float) -> float | None:
     """The change dU (m/s) of the swimming speed ``U_m_s`` along the unit vector ``direction``
-    (2,) at which the last cycle's mean water force along it vanishes
-    (:func:`mean_forward_water_force` = 0), for that cycle's samples ``t_s`` (n,) s and states
-    ``y`` (n, n_state). None when there is no such speed in [0, MAX_SPEED_M_S] (no thrust at
-    all, or no water). Deterministic (Brent's method to 1e-12 m/s)."""
+    (2,) that changes the last cycle's mean water force along it by minus the cycle's rate of
+    change of momentum (:func:`mean_forward_water_force` (dU) - (0) = -:func:`momentum_change_rate`),
+    for that cycle's samples ``t_s`` (n,) s and states ``y`` (n, n_state): the speed at which the
+    cycle's motion would not accelerate. None when there is no such speed in
+    [0, MAX_SPEED_M_S] (no thrust at all, or no water). Deterministic (Brent's method to
+    1e-12 m/s)."""
     if not chain.fluid or t_s.size < 3:
         return None
+    F0 = mean_forward_water_force(chain, t_s, y, direction, 0.0)
+    target = F0 - momentum_change_rate(chain, y, direction, float(t_s[-1] - t_s[0]))
 
-    def F(dU: float) -> float:
-        return mean_forward_water_force(chain, t_s, y, direction, dU)
+    def excess(dU: float) -> float:
+        return mean_forward_water_force(chain, t_s, y, direction, dU) - target
 
     lo = -U_m_s                                      # the body at rest along e
-    if not F(lo) > 0.0:
+    if not excess(lo) > 0.0:
         return None                                  # the motion makes no thrust at rest
     hi = max(U_m_s, 1e-3)
-    while F(hi) > 0.0:                               # widen until the drag wins
+    while excess(hi) > 0.0:                          # widen until the drag wins
         if U_m_s + hi >= MAX_SPEED_M_S:
             return None
         hi = min(2.0 * hi, MAX_SPEED_M_S - U_m_s)
-    return float(brentq(F, lo, hi, xtol=1e-12, rtol=4.0 * np.finfo(float).eps, maxiter=200))
+    return float(brentq(excess, lo, hi, xtol=1e-12, rtol=4.0 * np.finfo(float).eps,
+                        maxiter=200))
