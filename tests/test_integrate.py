@@ -178,7 +178,7 @@ def test_a_run_that_settles_does_not_depend_on_t_max():
     np.testing.assert_array_equal(a.y, b.y)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _relaxed_from_rest(case):
     """80 s from rest with no restart and no stop (the converged reference)."""
     return simulate_case(ModelParams(**dict(case), speed_restarts=0), t_end_s=80.0)

@@ -1,5 +1,6 @@
 """The force-balance speed restart (docs/model.md §4.3, eelpipe.run.restart): the water force it
-balances is the one the dynamics integrates, and the speed it predicts makes a cycle force-free."""
+balances is the one the dynamics integrates, and the speed it predicts cancels a cycle's change of
+momentum."""
 
 import numpy as np
 import pytest
@@ -7,8 +8,11 @@ import pytest
 from eelpipe.model.chain import Chain
 from eelpipe.model.params import ModelParams
 from eelpipe.run.integrate import simulate_case
-from eelpipe.run.restart import (force_free_speed_change, mean_forward_water_force,
-                                 momentum_change_rate)
+from eelpipe.run.restart import (
+    force_free_speed_change,
+    mean_forward_water_force,
+    momentum_change_rate,
+)
 
 
 @pytest.fixture(scope="module")

@@ -8,12 +8,17 @@ form) go in separate ensembles. A case's numbers do not depend on which cases sh
 (tests/test_ensemble.py checks this bit for bit). ``simulate_case(p)`` is the one-case call.
 
 Each case is sampled every ``dt_out_s`` through the solver's dense output; its cycle-mean
-centre-of-mass speed is taken at the end of every activation cycle. After 3m cycles
-(m = ceil(``steady_span_s`` f)) the forward speed may be extrapolated and the body's velocity set
-to it (``speed_restarts``, docs/model.md §4.3), and the run stops when the remaining change of
-the cycle speed predicted from its last three span points (:func:`eelpipe.run.steady.remaining_speed_change`) is
-below ``steady_tol`` (after ``t_min_s``, ``min_cycles`` and a whole analysis window of
-max(``avg_cycles``, m) cycles since the last applied restart), or at ``t_max_s``.
+centre-of-mass speed is taken at the end of every activation cycle. With the default
+``speed_restart_rule = 'force_balance'``, from the end of the first second on every cycle's force
+balance (:mod:`eelpipe.run.restart`) predicts the remaining change of the speed: the body's
+velocity is set to it while it exceeds ``speed_restart_tol``, and the run is steady when it is
+within ``steady_tol`` with a settling cycle and an analysis window since the last restart
+(docs/model.md §4.3). With ``'aitken'`` (MODEL_VERSION 6-8) the speed is extrapolated from three
+span points after 3m cycles (m = ceil(``steady_span_s`` f)). Either way the run also stops when
+the remaining change of the cycle speed predicted from its last three span points
+(:func:`eelpipe.run.steady.remaining_speed_change`) is below ``steady_tol`` (after ``t_min_s``,
+``min_cycles`` and a whole analysis window of max(``avg_cycles``, m) cycles since the last
+applied restart), or at ``t_max_s``.
 
 The muscle stimulus is discontinuous, but only the calcium kinetics see it; they are integrated
 exactly beforehand (:class:`eelpipe.model.muscle.CalciumTable`), so the mechanical right-hand side
