@@ -335,16 +335,22 @@ class Chain:
         shape (..., N+2): the sum over links of h W_i (Taylor's law, §2, the right-hand side's
         ``vn_eps``), with every link's velocity shifted by ``dv_m_s`` (2,) m/s if given (a
         uniform change of the swimming speed). The only external force on the chain, so its
-        cycle mean is zero on a periodic orbit (§4.3, the force-balance speed restart)."""
-        if not self.fluid:
-            zero = np.zeros(q.shape[:-1])
-            return zero, zero.copy()
+        cycle mean is the body's change of momentum (§4.3, the force-balance speed restart)."""
         vx, vy = self.velocities(q, qd)
+        phi = q[..., 2:]
+        return self.water_force_at(vx, vy, np.cos(phi), np.sin(phi), dv_m_s)
+
+    def water_force_at(self, vx: Array, vy: Array, cos_phi: Array, sin_phi: Array,
+                       dv_m_s: Array | None = None) -> tuple[Array, Array]:
+        """:meth:`water_force` from the link-centre velocities (vx, vy) and link tangents
+        (cos, sin), shape (..., N), e.g. computed once for many velocity shifts ``dv_m_s``."""
+        if not self.fluid:
+            zero = np.zeros(vx.shape[:-1])
+            return zero, zero.copy()
         if dv_m_s is not None:
             vx, vy = vx + dv_m_s[0], vy + dv_m_s[1]
-        phi = q[..., 2:]
         p = self.p
-        Wx, Wy = taylor_force(vx, vy, np.cos(phi), np.sin(phi), self.radius, p.rho_f_kg_m3,
+        Wx, Wy = taylor_force(vx, vy, cos_phi, sin_phi, self.radius, p.rho_f_kg_m3,
                               p.mu_f_Pa_s, p.C_D, p.C_T, p.vn_eps_m_s)
         return self.link_m * Wx.sum(axis=-1), self.link_m * Wy.sum(axis=-1)
 

@@ -226,8 +226,10 @@ class _CaseRun:
     def _force_balance(self, k: int, tk: float, yk: Array, d: Array,
                        dense: Callable[[Array], Array]) -> tuple[float, Array] | None:
         """The force-balance rule (docs/model.md §4.3, :mod:`eelpipe.run.restart`) at the end
-        of a cycle k >= m: dU, the speed change at which cycle k's motion feels no mean water
-        force along the swimming direction, is the predicted remaining change of the speed.
+        of every cycle k from ``speed_restart_from_s`` on: dU, the speed change at which cycle
+        k's motion would not accelerate along the swimming direction
+        (:func:`eelpipe.run.restart.force_free_speed_change`), is the predicted remaining change
+        of the speed.
         Steady (the case finishes ``ok``) when |dU| <= ``steady_tol`` U(k) and a settling cycle
         and a whole analysis window lie after the last restart; a restart by dU when |dU| >
         ``speed_restart_tol`` U(k); otherwise nothing (the next cycle predicts again, and the

@@ -18,6 +18,8 @@ cent of the speed, more than the steady test's tolerance (docs/model-choices.md 
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq
@@ -35,10 +37,25 @@ def mean_forward_water_force(chain: Chain, t_s: Array, y: Array, direction: Arra
     """Cycle mean (N) of the net water force along ``direction`` (2,), trapezoidal over the
     samples ``t_s`` (n,) s and states ``y`` (n, n_state) that span the cycle, with every link's
     velocity shifted by ``dU_m_s * direction`` (:meth:`Chain.water_force`)."""
+    return _forward_force_curve(chain, t_s, y, direction)(dU_m_s)
+
+
+def _forward_force_curve(chain: Chain, t_s: Array, y: Array, direction: Array,
+                         ) -> Callable[[float], float]:
+    """dU -> :func:`mean_forward_water_force`, with the link velocities and tangents of the
+    samples computed once (a root search evaluates it some 40 times)."""
     nq = chain.nq
-    Fx, Fy = chain.water_force(y[:, :nq], y[:, nq:2 * nq], dU_m_s * direction)
-    f = Fx * direction[0] + Fy * direction[1]
-    return float(np.trapezoid(f, t_s) / (t_s[-1] - t_s[0]))
+    vx, vy = chain.velocities(y[:, :nq], y[:, nq:2 * nq])
+    phi = y[:, 2:nq]
+    cs, sn = np.cos(phi), np.sin(phi)
+    span_s = t_s[-1] - t_s[0]
+
+    def mean_force(dU_m_s: float) -> float:
+        Fx, Fy = chain.water_force_at(vx, vy, cs, sn, dU_m_s * direction)
+        f = Fx * direction[0] + Fy * direction[1]
+        return float(np.trapezoid(f, t_s) / span_s)
+
+    return mean_force
 
 
 def momentum_change_rate(chain: Chain, y: Array, direction: Array, duration_s: float) -> float:
@@ -61,11 +78,11 @@ def force_free_speed_change(chain: Chain, t_s: Array, y: Array, direction: Array
     1e-12 m/s)."""
     if not chain.fluid or t_s.size < 3:
         return None
-    F0 = mean_forward_water_force(chain, t_s, y, direction, 0.0)
-    target = F0 - momentum_change_rate(chain, y, direction, float(t_s[-1] - t_s[0]))
+    mean_force = _forward_force_curve(chain, t_s, y, direction)
+    target = mean_force(0.0) - momentum_change_rate(chain, y, direction, float(t_s[-1] - t_s[0]))
 
     def excess(dU: float) -> float:
-        return mean_forward_water_force(chain, t_s, y, direction, dU) - target
+        return mean_force(dU) - target
 
     lo = -U_m_s                                      # the body at rest along e
     if not excess(lo) > 0.0:
