@@ -222,7 +222,7 @@ class ModelParams:
                                  "motion would not accelerate (its mean water force changed by "
                                  "minus its change of momentum; eelpipe.run.restart) is the "
                                  "predicted remaining change: steady when it is at most steady_tol "
-                                 "with a settling cycle and an analysis window since the last "
+                                 "with speed_settle_cycles and an analysis window since the last "
                                  "restart, a restart when it exceeds speed_restart_tol; 'aitken' = "
                                  "from cycle 3 m on and 2 m + 1 cycles after the last restart, the "
                                  "cycle speeds U(k-2m), U(k-m), U(k) extrapolated (Aitken "
@@ -239,6 +239,11 @@ class ModelParams:
                                   "only when the predicted change of the speed exceeds this "
                                   "(relative); the run is steady when it is at most steady_tol "
                                   "(docs/model.md §4.3)", minimum=0.0)
+    speed_settle_cycles: int = _p(0, "1", "speed_restart_rule = force_balance: whole cycles "
+                                  "between the last restart and the analysis window; 0 = the "
+                                  "window starts at the restart and its own force balance "
+                                  "judges it (MODEL_VERSION 10); MODEL_VERSION 9 = 1 "
+                                  "(docs/model-choices.md §15)", minimum=0)
     avg_cycles: int = _p(1, "1", "minimum number of whole cycles averaged for the metrics: the "
                          "analysis window is max(avg_cycles, m) cycles, m = ceil(steady_span_s "
                          "f), so it spans at least steady_span_s",

@@ -125,7 +125,6 @@ class _CaseRun:
         self.m_span = p.span_cycles
         self.k_ref = 0                          # cycle of the last applied speed restart
         self.n_restarts = 0
-        self.y_start = y0.copy()                # state at the start of the current cycle
         self.restarts: list[tuple[float, float]] = []
         self.pending_restart: tuple[float, Array] | None = None
 
@@ -173,14 +172,17 @@ class _CaseRun:
                 break
             restart = self._restart(k, tk, yk, d, dense)
             if restart is not None:
-                self.y_start = restart[1]
+                # the next cycle starts from the restarted state: the cycle record and the
+                # sample at t_k (taken from the first step after the restart) hold it
+                self.y_cyc[-1] = restart[1]
                 break
             if self.done:
                 break
-            self.y_start = yk
         dt = p.dt_out_s
-        t_stop = t_new if restart is None else restart[0]
-        last_n = int(np.floor(t_stop / dt + 1e-9))
+        if restart is None:
+            last_n = int(np.floor(t_new / dt + 1e-9))
+        else:
+            last_n = int(np.ceil(restart[0] / dt - 1e-9)) - 1
         if last_n >= self.next_n:
             tt = np.arange(self.next_n, last_n + 1) * dt
             self.t_samples.append(tt)
@@ -230,12 +232,12 @@ class _CaseRun:
         k's motion would not accelerate along the swimming direction
         (:func:`eelpipe.run.restart.force_free_speed_change`), is the predicted remaining change
         of the speed.
-        Steady (the case finishes ``ok``) when |dU| <= ``steady_tol`` U(k) and a settling cycle
-        and a whole analysis window lie after the last restart; a restart by dU when |dU| >
-        ``speed_restart_tol`` U(k); otherwise nothing (the next cycle predicts again, and the
-        three-point criterion still applies). Nothing either when there is no such speed or
-        the body does not swim (U(k) and U(k) + dU below ``steady_floor_BL_per_s``: the
-        steady test's floor decides)."""
+        Steady (the case finishes ``ok``) when |dU| <= ``steady_tol`` U(k) and
+        ``speed_settle_cycles`` and a whole analysis window lie after the last restart; a
+        restart by dU when |dU| > ``speed_restart_tol`` U(k); otherwise nothing (the next cycle
+        predicts again, and the three-point criterion still applies). Nothing either when there
+        is no such speed or the body does not swim (U(k) and U(k) + dU below
+        ``steady_floor_BL_per_s``: the steady test's floor decides)."""
         p = self.p
         if k < max(1, int(np.ceil(p.speed_restart_from_s * p.freq_Hz - 1e-9))):
             return None
@@ -249,12 +251,13 @@ class _CaseRun:
         if dU is None or max(U, U + dU) < p.steady_floor_BL_per_s * p.length_m:
             return None
         change = abs(dU) / U
-        if change <= p.steady_tol and k >= self.k_ref + 1 + p.analysis_cycles:
+        after = p.speed_settle_cycles + p.analysis_cycles
+        if change <= p.steady_tol and k >= self.k_ref + after:
             self.finish(Status.OK, (
                 f"steady after {k} cycles: the force balance of the last cycle predicts a "
                 f"remaining change of the speed of {dU / U:+.2e} (tol {p.steady_tol})"))
             return None
-        if change > p.speed_restart_tol and self._may_restart(tk, 1 + p.analysis_cycles):
+        if change > p.speed_restart_tol and self._may_restart(tk, after):
             return self._apply_restart(k, tk, yk, dU, e)
         return None
 
@@ -267,7 +270,7 @@ class _CaseRun:
         t0 = self.t_cyc[-2]
         n_lo = int(np.floor(t0 / dt + 1e-9)) + 1           # first sample after t0
         n_hi = int(np.ceil(tk / dt - 1e-9)) - 1            # last sample before tk
-        ts, ys = [np.array([t0])], [self.y_start[None, :]]
+        ts, ys = [np.array([t0])], [self.y_cyc[-2][None, :]]
         stored_t, stored_y = [], []
         for tt, yy in zip(reversed(self.t_samples), reversed(self.y_samples), strict=True):
             keep = (tt > t0 + 1e-12) & (tt < tk - 1e-12)
