@@ -93,14 +93,38 @@ def test_a_body_that_makes_no_thrust_has_no_force_free_speed():
     assert force_free_speed_change(dry, t, y, e, 0.1) is None
 
 
-def test_force_balance_restarts_and_steady_stop_on_the_baseline():
+@pytest.mark.parametrize("settle", [0, 1])
+def test_force_balance_restarts_and_steady_stop_on_the_baseline(settle):
     """The baseline (m = 1 cycle at 1 Hz): restarts from the end of cycle 1 on, and the steady
-    stop by the force balance a settling cycle and a one-cycle window after the last one."""
-    p = ModelParams()
+    stop by the force balance ``speed_settle_cycles`` and a one-cycle window after the last one
+    (MODEL_VERSION 10: none; MODEL_VERSION 9: one)."""
+    p = ModelParams(speed_settle_cycles=settle)
     res = simulate_case(p)
     assert res.status == "ok", res.message
     assert res.message.startswith("steady after") and "force balance" in res.message
     t_restart = res.stats["speed_restart_t_s"]
     assert t_restart in (1.0, 2.0, 3.0)
-    assert res.stats["t_end_s"] == pytest.approx(t_restart + 2.0)
+    assert res.stats["t_end_s"] == pytest.approx(t_restart + settle + 1.0)
     assert res.stats["speed_restart_dU_m_s"] > 0.0          # from rest the body is too slow
+
+
+def test_the_state_recorded_at_a_restart_is_the_restarted_one():
+    """At a restart instant t_k the cycle record and the output sample hold the restarted state
+    (the analysis window may start there): the forward COM velocity jumps between the samples
+    t_k - dt and t_k, by the restart's dU, and the jumps add up to the run's total dU."""
+    p = ModelParams()
+    res = simulate_case(p)
+    ch, nq = res.chain, res.chain.nq
+    vx, vy = ch.velocities(res.y[:, :nq], res.y[:, nq:2 * nq])
+    e = np.array([-1.0, 0.0])                               # the baseline swims toward -x
+    v_fwd = (vx @ ch.m * e[0] + vy @ ch.m * e[1]) / ch.M_tot
+    jumps = []
+    for k, tk in enumerate(res.t_cycle[1:-1], start=1):
+        i = int(np.argmin(np.abs(res.t - tk)))
+        assert abs(res.t[i] - tk) < 1e-9
+        np.testing.assert_array_equal(res.y[i], res.y_cycle[k])
+        jumps.append(v_fwd[i] - v_fwd[i - 1])
+    jumps = np.array(jumps)
+    big = np.abs(jumps) > 1e-3                              # 1 ms of acceleration is far less
+    assert big.any()
+    assert jumps[big].sum() == pytest.approx(res.stats["speed_restart_dU_m_s"], rel=0.02)

@@ -475,7 +475,7 @@ properties:
         type: integer
         minimum: 0
       speed_restart_rule:
-        description: "how the speed restart sets the forward speed and how the run is judged steady (docs/model.md §4.3): 'force_balance' = at the end of every cycle from speed_restart_from_s on, the speed change at which that cycle's motion would not accelerate (its mean water force changed by minus its change of momentum; eelpipe.run.restart) is the predicted remaining change: steady when it is at most steady_tol with a settling cycle and an analysis window since the last restart, a restart when it exceeds speed_restart_tol; 'aitken' = from cycle 3 m on and 2 m + 1 cycles after the last restart, the cycle speeds U(k-2m), U(k-m), U(k) extrapolated (Aitken delta^2; MODEL_VERSION 6-8). Either way the body's velocity is shifted along the swimming direction, the three-point steady criterion applies and the analysis window lies after the last restart; default 'force_balance'"
+        description: "how the speed restart sets the forward speed and how the run is judged steady (docs/model.md §4.3): 'force_balance' = at the end of every cycle from speed_restart_from_s on, the speed change at which that cycle's motion would not accelerate (its mean water force changed by minus its change of momentum; eelpipe.run.restart) is the predicted remaining change: steady when it is at most steady_tol with speed_settle_cycles and an analysis window since the last restart, a restart when it exceeds speed_restart_tol; 'aitken' = from cycle 3 m on and 2 m + 1 cycles after the last restart, the cycle speeds U(k-2m), U(k-m), U(k) extrapolated (Aitken delta^2; MODEL_VERSION 6-8). Either way the body's velocity is shifted along the swimming direction, the three-point steady criterion applies and the analysis window lies after the last restart; default 'force_balance'"
         enum: ["force_balance", "aitken"]
       speed_restart_from_s:
         description: "speed_restart_rule = force_balance: the first prediction at the end of cycle ceil(speed_restart_from_s f) (at least the first; the undulation builds up in it) [s]; default 1.0"
@@ -485,6 +485,14 @@ properties:
         description: "speed_restart_rule = force_balance: a restart only when the predicted change of the speed exceeds this (relative); the run is steady when it is at most steady_tol (docs/model.md §4.3); default 0.002"
         type: number
         minimum: 0.0
+      speed_restart_min_tau_T:
+        description: "speed_restart_rule = force_balance: no restart of a body whose forward speed relaxes faster than this many cycles (tau = M / (-dF/dU) of the cycle's force balance, eelpipe.run.restart.force_balance): it gets to its orbit by itself within a cycle, and a restart's own transient would only delay it (docs/model-choices.md §15); 0 = restart every body (MODEL_VERSION 9); default 0.25"
+        type: number
+        minimum: 0.0
+      speed_settle_cycles:
+        description: "speed_restart_rule = force_balance: whole cycles between the last restart (or the start from rest) and the analysis window. 0 biases the metrics of the cycle after a large restart by up to 2 % while its force balance looks steady (docs/model-choices.md §15); default 1"
+        type: integer
+        minimum: 0
       avg_cycles:
         description: "minimum number of whole cycles averaged for the metrics: the analysis window is max(avg_cycles, m) cycles, m = ceil(steady_span_s f), so it spans at least steady_span_s; default 1"
         type: integer

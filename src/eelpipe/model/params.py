@@ -239,11 +239,19 @@ class ModelParams:
                                   "only when the predicted change of the speed exceeds this "
                                   "(relative); the run is steady when it is at most steady_tol "
                                   "(docs/model.md §4.3)", minimum=0.0)
-    speed_settle_cycles: int = _p(0, "1", "speed_restart_rule = force_balance: whole cycles "
-                                  "between the last restart and the analysis window; 0 = the "
-                                  "window starts at the restart and its own force balance "
-                                  "judges it (MODEL_VERSION 10); MODEL_VERSION 9 = 1 "
-                                  "(docs/model-choices.md §15)", minimum=0)
+    speed_restart_min_tau_T: float = _p(0.25, "1", "speed_restart_rule = force_balance: no "
+                                        "restart of a body whose forward speed relaxes faster "
+                                        "than this many cycles (tau = M / (-dF/dU) of the "
+                                        "cycle's force balance, eelpipe.run.restart."
+                                        "force_balance): it gets to its orbit by itself within "
+                                        "a cycle, and a restart's own transient would only delay "
+                                        "it (docs/model-choices.md §15); 0 = restart every "
+                                        "body (MODEL_VERSION 9)", minimum=0.0)
+    speed_settle_cycles: int = _p(1, "1", "speed_restart_rule = force_balance: whole cycles "
+                                  "between the last restart (or the start from rest) and the "
+                                  "analysis window. 0 biases the metrics of the cycle after a "
+                                  "large restart by up to 2 % while its force balance looks "
+                                  "steady (docs/model-choices.md §15)", minimum=0)
     avg_cycles: int = _p(1, "1", "minimum number of whole cycles averaged for the metrics: the "
                          "analysis window is max(avg_cycles, m) cycles, m = ceil(steady_span_s "
                          "f), so it spans at least steady_span_s",

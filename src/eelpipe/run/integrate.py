@@ -11,9 +11,10 @@ Each case is sampled every ``dt_out_s`` through the solver's dense output; its c
 centre-of-mass speed is taken at the end of every activation cycle. With the default
 ``speed_restart_rule = 'force_balance'``, from the end of the first second on every cycle's force
 balance (:mod:`eelpipe.run.restart`) predicts the remaining change of the speed: the body's
-velocity is set to it while it exceeds ``speed_restart_tol``, and the run is steady when it is
-within ``steady_tol`` with a settling cycle and an analysis window since the last restart
-(docs/model.md §4.3). With ``'aitken'`` (MODEL_VERSION 6-8) the speed is extrapolated from three
+velocity is set to it while it exceeds ``speed_restart_tol`` (unless the body's speed relaxes
+within a fraction of a cycle by itself), and the run is steady when it is within ``steady_tol``
+with a settling cycle and an analysis window since the last restart (docs/model.md §4.3). With
+``'aitken'`` (MODEL_VERSION 6-8) the speed is extrapolated from three
 span points after 3m cycles (m = ceil(``steady_span_s`` f)). Either way the run also stops when
 the remaining change of the cycle speed predicted from its last three span points
 (:func:`eelpipe.run.steady.remaining_speed_change`) is below ``steady_tol`` (after ``t_min_s``,
@@ -44,7 +45,7 @@ from ..model.chain import Chain, ChainBlowUp, ChainEnsemble
 from ..model.newton import StageNewton
 from ..model.params import ModelParams
 from ..solver.radau import FAILED, RUNNING, EnsembleRadau
-from .restart import force_free_speed_change
+from .restart import force_balance
 from .status import Status
 from .steady import steady_stop
 
@@ -247,9 +248,10 @@ class _CaseRun:
             return None
         e = d / dist
         t_s, y_s = self._cycle_samples(tk, yk, dense)
-        dU = force_free_speed_change(self.chain, t_s, y_s, e, U)
-        if dU is None or max(U, U + dU) < p.steady_floor_BL_per_s * p.length_m:
+        fb = force_balance(self.chain, t_s, y_s, e, U)
+        if fb is None or max(U, U + fb[0]) < p.steady_floor_BL_per_s * p.length_m:
             return None
+        dU, tau_s = fb
         change = abs(dU) / U
         after = p.speed_settle_cycles + p.analysis_cycles
         if change <= p.steady_tol and k >= self.k_ref + after:
@@ -257,7 +259,10 @@ class _CaseRun:
                 f"steady after {k} cycles: the force balance of the last cycle predicts a "
                 f"remaining change of the speed of {dU / U:+.2e} (tol {p.steady_tol})"))
             return None
-        if change > p.speed_restart_tol and self._may_restart(tk, after):
+        # a body whose speed relaxes within a fraction of a cycle gets there by itself: a
+        # restart would only add its own transient (docs/model-choices.md §15)
+        if change > p.speed_restart_tol and tau_s >= p.speed_restart_min_tau_T * self.T \
+                and self._may_restart(tk, after):
             return self._apply_restart(k, tk, yk, dU, e)
         return None
 

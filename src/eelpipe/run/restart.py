@@ -30,6 +30,8 @@ Array = NDArray[np.float64]
 
 #: the root is searched for U + dU below this (m/s): far beyond any swimming speed of the model
 MAX_SPEED_M_S = 20.0
+#: relative step of the central difference of the mean force's slope (force_balance)
+RELAXATION_STEP = 1e-4
 
 
 def mean_forward_water_force(chain: Chain, t_s: Array, y: Array, direction: Array,
@@ -76,6 +78,17 @@ def force_free_speed_change(chain: Chain, t_s: Array, y: Array, direction: Array
     cycle's motion would not accelerate. None when there is no such speed in
     [0, MAX_SPEED_M_S] (no thrust at all, or no water). Deterministic (Brent's method to
     1e-12 m/s)."""
+    fb = force_balance(chain, t_s, y, direction, U_m_s)
+    return None if fb is None else fb[0]
+
+
+def force_balance(chain: Chain, t_s: Array, y: Array, direction: Array, U_m_s: float,
+                  ) -> tuple[float, float] | None:
+    """:func:`force_free_speed_change` and the forward speed's relaxation time there (s):
+    (dU, tau) with tau = M / (-dF/dU), M the body's mass and dF/dU the slope of the cycle's mean
+    forward water force at U + dU (a central difference), inf when the force does not fall
+    with the speed. A speed error decays about as exp(-t / tau). None as
+    :func:`force_free_speed_change`."""
     if not chain.fluid or t_s.size < 3:
         return None
     mean_force = _forward_force_curve(chain, t_s, y, direction)
@@ -92,5 +105,9 @@ def force_free_speed_change(chain: Chain, t_s: Array, y: Array, direction: Array
         if U_m_s + hi >= MAX_SPEED_M_S:
             return None
         hi = min(2.0 * hi, MAX_SPEED_M_S - U_m_s)
-    return float(brentq(excess, lo, hi, xtol=1e-12, rtol=4.0 * np.finfo(float).eps,
-                        maxiter=200))
+    dU = float(brentq(excess, lo, hi, xtol=1e-12, rtol=4.0 * np.finfo(float).eps,
+                      maxiter=200))
+    h = RELAXATION_STEP * max(U_m_s + dU, 1e-3)
+    slope = (mean_force(dU + h) - mean_force(dU - h)) / (2.0 * h)      # N s/m
+    tau_s = float(chain.M_tot / -slope) if slope < 0.0 else float("inf")
+    return dU, tau_s
