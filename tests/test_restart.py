@@ -7,7 +7,7 @@ import pytest
 
 from eelpipe.model.chain import Chain
 from eelpipe.model.params import ModelParams
-from eelpipe.run.integrate import simulate_case
+from eelpipe.run.integrate import simulate_case, simulate_cases
 from eelpipe.run.restart import (
     force_free_speed_change,
     mean_forward_water_force,
@@ -128,3 +128,25 @@ def test_the_state_recorded_at_a_restart_is_the_restarted_one():
     big = np.abs(jumps) > 1e-3                              # 1 ms of acceleration is far less
     assert big.any()
     assert jumps[big].sum() == pytest.approx(res.stats["speed_restart_dU_m_s"], rel=0.02)
+
+
+def _last_cycle_speed(res):
+    ch = res.chain
+    cx, cy = ch.com(res.y_cycle[-2:, :ch.nq])
+    return float(np.hypot(np.diff(cx), np.diff(cy))[0]) / res.params.period_s
+
+
+def test_a_body_that_relaxes_within_a_cycle_is_not_restarted():
+    """E = 0.1 MPa, D = 0.07 at 0.5 Hz: the forward speed relaxes within about 0.15 cycles
+    (speed_restart_min_tau_T = 0.25): no restart, and the same speed within steady_tol as the
+    same case restarted as under MODEL_VERSION 9 (speed_restart_min_tau_T = 0), which needs
+    more cycles."""
+    kw = {"E_Pa": 1e5, "D": 0.07, "freq_Hz": 0.5}
+    alone, restarted = simulate_cases([ModelParams(**kw),
+                                       ModelParams(**kw, speed_restart_min_tau_T=0.0)])
+    assert alone.status == restarted.status == "ok"
+    assert np.isnan(alone.stats["speed_restart_t_s"])
+    assert not np.isnan(restarted.stats["speed_restart_t_s"])
+    assert alone.stats["t_end_s"] < restarted.stats["t_end_s"]
+    U_a, U_r = _last_cycle_speed(alone), _last_cycle_speed(restarted)
+    assert abs(U_a / U_r - 1.0) <= ModelParams().steady_tol

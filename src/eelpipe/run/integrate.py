@@ -240,7 +240,8 @@ class _CaseRun:
         is no such speed or the body does not swim (U(k) and U(k) + dU below
         ``steady_floor_BL_per_s``: the steady test's floor decides)."""
         p = self.p
-        if k < max(1, int(np.ceil(p.speed_restart_from_s * p.freq_Hz - 1e-9))):
+        k_first = max(1, int(np.ceil(p.speed_restart_from_s * p.freq_Hz - 1e-9)))
+        if k < k_first:
             return None
         dist = float(np.hypot(*d))
         U = dist / self.T
@@ -254,7 +255,10 @@ class _CaseRun:
         dU, tau_s = fb
         change = abs(dU) / U
         after = p.speed_settle_cycles + p.analysis_cycles
-        if change <= p.steady_tol and k >= self.k_ref + after:
+        # the analysis window starts a settling time after the last restart or, without one,
+        # at the first prediction (the undulation builds up before it)
+        window_from = self.k_ref + p.speed_settle_cycles if self.n_restarts else k_first
+        if change <= p.steady_tol and k >= window_from + p.analysis_cycles:
             self.finish(Status.OK, (
                 f"steady after {k} cycles: the force balance of the last cycle predicts a "
                 f"remaining change of the speed of {dU / U:+.2e} (tol {p.steady_tol})"))
