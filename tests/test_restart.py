@@ -9,6 +9,7 @@ from eelpipe.model.chain import Chain
 from eelpipe.model.params import ModelParams
 from eelpipe.run.integrate import simulate_case, simulate_cases
 from eelpipe.run.restart import (
+    force_balance,
     force_free_speed_change,
     mean_forward_water_force,
     momentum_change_rate,
@@ -150,3 +151,25 @@ def test_a_body_that_relaxes_within_a_cycle_is_not_restarted():
     assert alone.stats["t_end_s"] < restarted.stats["t_end_s"]
     U_a, U_r = _last_cycle_speed(alone), _last_cycle_speed(restarted)
     assert abs(U_a / U_r - 1.0) <= ModelParams().steady_tol
+
+
+@pytest.mark.parametrize("kw, n_cycles", [({}, 5), ({"E_Pa": 1e6, "D": 0.03}, 4)])
+def test_the_relaxation_time_is_that_of_the_approach_from_rest(kw, n_cycles):
+    """tau = M / (-dF/dU) from a cycle's force balance is the time constant of the cycle speed's
+    approach to its orbit from rest: the differences U(k+1) - U(k) from cycle 2 on fall by about
+    exp(-T/tau) per cycle, tau within 30 % of the force balance's (measured: the baseline 1.5 s
+    against 1.38 s, tau about 1.4 T; E = 1 MPa, D = 0.03, 0.34 s against 0.31 s, tau about
+    0.3 T, which reaches its orbit within 2e-3 in three cycles)."""
+    res = simulate_case(ModelParams(**kw), t_end_s=float(n_cycles))
+    ch, T = res.chain, res.params.period_s
+    cx, cy = ch.com(res.y_cycle[:, :ch.nq])
+    U = np.hypot(np.diff(cx), np.diff(cy)) / T                  # cycle speeds, m/s
+    k = 3
+    sel = (res.t >= (k - 1) * T - 1e-9) & (res.t <= k * T + 1e-9)
+    d = np.array([cx[k] - cx[k - 1], cy[k] - cy[k - 1]])
+    fb = force_balance(ch, res.t[sel], res.y[sel], d / np.hypot(*d), U[k - 1])
+    assert fb is not None
+    dU = np.abs(np.diff(U[1:]))                                 # from cycle 2 on
+    assert np.all(np.diff(dU) < 0.0)
+    slope = np.polyfit(np.arange(dU.size), np.log(dU), 1)[0]
+    assert -T / slope == pytest.approx(fb[1], rel=0.3)

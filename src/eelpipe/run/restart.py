@@ -14,6 +14,10 @@ Measuring dV instead of assuming the mean force equals M dV / T makes the fixed 
 the integrator actually follows: at its tolerance the computed motion's momentum balance holds to
 a few 1e-4 of the forces (tests/test_restart.py), which at 0.5 Hz amounts to a quarter of a per
 cent of the speed, more than the steady test's tolerance (docs/model-choices.md §14).
+
+:func:`force_balance` also returns the forward speed's relaxation time tau = M / (-dF/dU) at the
+predicted speed; a body with tau well below a cycle reaches its orbit within a cycle by itself,
+and the run does not restart it (docs/model-choices.md §15).
 """
 
 from __future__ import annotations
