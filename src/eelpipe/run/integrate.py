@@ -231,14 +231,15 @@ class _CaseRun:
         """The force-balance rule (docs/model.md §4.3, :mod:`eelpipe.run.restart`) at the end
         of every cycle k from ``speed_restart_from_s`` on: dU, the speed change at which cycle
         k's motion would not accelerate along the swimming direction
-        (:func:`eelpipe.run.restart.force_free_speed_change`), is the predicted remaining change
-        of the speed.
-        Steady (the case finishes ``ok``) when |dU| <= ``steady_tol`` U(k) and
-        ``speed_settle_cycles`` and a whole analysis window lie after the last restart; a
-        restart by dU when |dU| > ``speed_restart_tol`` U(k); otherwise nothing (the next cycle
-        predicts again, and the three-point criterion still applies). Nothing either when there
-        is no such speed or the body does not swim (U(k) and U(k) + dU below
-        ``steady_floor_BL_per_s``: the steady test's floor decides)."""
+        (:func:`eelpipe.run.restart.force_balance`), is the predicted remaining change of the
+        speed.
+        Steady (the case finishes ``ok``) when |dU| <= ``steady_tol`` U(k) and a whole analysis
+        window lies after ``speed_settle_cycles`` past the last restart (without a restart: after
+        the first prediction); a restart by dU when |dU| > ``speed_restart_tol`` U(k) and the
+        speed's relaxation time is at least ``speed_restart_min_tau_T`` cycles; otherwise
+        nothing (the next cycle predicts again, and the three-point criterion still applies).
+        Nothing either when there is no such speed or the body does not swim (U(k) and U(k) + dU
+        below ``steady_floor_BL_per_s``: the steady test's floor decides)."""
         p = self.p
         k_first = max(1, int(np.ceil(p.speed_restart_from_s * p.freq_Hz - 1e-9)))
         if k < k_first:
