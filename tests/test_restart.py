@@ -98,7 +98,7 @@ def test_a_body_that_makes_no_thrust_has_no_force_free_speed():
 def test_force_balance_restarts_and_steady_stop_on_the_baseline(settle):
     """The baseline (m = 1 cycle at 1 Hz): restarts from the end of cycle 1 on, and the steady
     stop by the force balance ``speed_settle_cycles`` and a one-cycle window after the last one
-    (MODEL_VERSION 10: none; MODEL_VERSION 9: one)."""
+    (the default, one settling cycle, and none)."""
     p = ModelParams(speed_settle_cycles=settle)
     res = simulate_case(p)
     assert res.status == "ok", res.message
@@ -111,8 +111,9 @@ def test_force_balance_restarts_and_steady_stop_on_the_baseline(settle):
 
 def test_the_state_recorded_at_a_restart_is_the_restarted_one():
     """At a restart instant t_k the cycle record and the output sample hold the restarted state
-    (the analysis window may start there): the forward COM velocity jumps between the samples
-    t_k - dt and t_k, by the restart's dU, and the jumps add up to the run's total dU."""
+    (with ``speed_settle_cycles`` = 0 the analysis window starts there): the forward COM
+    velocity jumps between the samples t_k - dt and t_k, by the restart's dU, and the jumps add
+    up to the run's total dU."""
     p = ModelParams()
     res = simulate_case(p)
     ch, nq = res.chain, res.chain.nq
