@@ -9,6 +9,12 @@ time; on a loaded machine the wall time is longer), the cost estimate (eelpipe.r
 and the request (eelpipe.run.cost.job_runtime_min) with its ratio to the measured CPU and wall time.
 Printed, never asserted (docs/cluster.md quotes a run).
 
+``--from-run DIR`` runs nothing: it tabulates the simulate jobs of a finished full workflow run in
+the clone ``DIR`` (``snakemake -j2`` from nothing, two jobs at a time): each job's wall time from
+its benchmark file (results/benchmarks/simulate/simsNNN.tsv) against its request, after checking
+that the job's cases (its log) are the ones dealt today. Two at a time a job takes a little
+longer than alone, so the ratios are conservative.
+
 ``--against DIR`` runs each job twice at the same time, side by side on the two cores: with this
 package and with the checkout ``DIR`` (e.g. ``git worktree add /tmp/base HEAD~1``; its ``src`` on
 PYTHONPATH), and prints both times and their ratio; the cases' tables can then be compared with
@@ -125,6 +131,36 @@ def run_alone(args: argparse.Namespace, jobs: list[list[str]], folder: Path) -> 
     return rows
 
 
+def from_run(run_dir: Path, jobs: list[list[str]]) -> list[list]:
+    """The rows of a finished workflow run's simulate jobs (header first); see the docstring."""
+    cols = ["job", "cases", "freqs_Hz", "wall_s", "estimate_s", "request_min",
+            "request_over_wall"]
+    print("\t".join(cols), flush=True)
+    rows: list[list] = [cols]
+    for j, ids in enumerate(jobs):
+        name = f"sims{j:03d}"
+        bench = run_dir / "results" / "benchmarks" / "simulate" / f"{name}.tsv"
+        log = run_dir / "logs" / "simulate" / f"{name}.log"
+        if not bench.is_file() or not log.is_file():
+            raise SystemExit(f"{run_dir}: no benchmark or log of job {name} (a full run from "
+                             "nothing has them all)")
+        with open(bench, newline="") as fh:
+            wall = float(next(csv.DictReader(fh, delimiter="\t"))["s"])
+        written = sorted(Path(line.rsplit("wrote ", 1)[1].strip()).stem
+                         for line in log.read_text().splitlines() if " wrote " in line)
+        if written != sorted(ids):
+            raise SystemExit(f"{name}: the run's cases are not the ones dealt today "
+                             "(another cost table or config?)")
+        freqs = [parse_case_id(c)["freq_Hz"] for c in ids]
+        Es = [parse_case_id(c)["E_Pa"] for c in ids]
+        req = cost.job_runtime_min_of_ids(ids)
+        row = [name, len(ids), "/".join(f"{f:g}" for f in sorted(set(freqs))), f"{wall:.1f}",
+               f"{cost.job_cost_core_s(freqs, Es):.1f}", req, f"{req * 60 / wall:.2f}"]
+        rows.append(row)
+        print("\t".join(map(str, row)), flush=True)
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--jobs", type=int, nargs="+", default=[0, 6, 12, 18, 23],
@@ -132,6 +168,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tsv", type=Path, help="also write the rows to this TSV")
     ap.add_argument("--against", type=Path, metavar="DIR",
                     help="a checkout whose package runs each job beside this one")
+    ap.add_argument("--from-run", type=Path, metavar="DIR",
+                    help="tabulate the jobs of a finished full workflow run in the clone DIR "
+                         "(runs nothing)")
     ap.add_argument("--keep", type=Path, metavar="DIR",
                     help="write the case files here (DIR/simsNNN, with --against "
                          "DIR/simsNNN/this and .../against) instead of a temporary folder")
@@ -139,6 +178,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.against is not None and not (args.against / "src" / "eelpipe").is_dir():
         ap.error(f"--against {args.against}: no src/eelpipe there")
     jobs = full_study_jobs()
+    if args.from_run is not None:
+        rows = from_run(args.from_run, jobs)
+        if args.tsv:
+            with open(args.tsv, "w", newline="") as fh:
+                csv.writer(fh, delimiter="\t").writerows(rows)
+        return 0
     with contextlib.ExitStack() as stack:
         folder = args.keep if args.keep is not None else Path(stack.enter_context(
             tempfile.TemporaryDirectory(prefix="eelpipe-jobs-")))

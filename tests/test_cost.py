@@ -33,15 +33,22 @@ def test_case_cost_is_the_measured_mean_interpolated_and_held():
 def test_job_runtime_margin_minimum_and_attempt():
     assert cost.job_cost_core_s([]) == cost.JOB_OVERHEAD_S
     assert cost.job_runtime_min([1.0]) == cost.MIN_RUNTIME_MIN == 1     # tiny job: the floor
-    freqs = [0.5] * 100                                                 # 10 + 215 core-s
-    expected = math.ceil(cost.RUNTIME_MARGIN * (cost.JOB_OVERHEAD_S + 100 * 2.15) / 60.0)
-    assert cost.job_runtime_min(freqs) == expected == 4
+    freqs = [0.5] * 100
+    per_case = cost.MEASURED_CASE_CORE_S[0.5]
+    job_s = cost.JOB_OVERHEAD_S + 100 * per_case
+    assert cost.job_cost_core_s(freqs) == pytest.approx(job_s)
+    expected = math.ceil(cost.RUNTIME_MARGIN * job_s / 60.0)
+    assert expected > cost.MIN_RUNTIME_MIN
+    assert cost.job_runtime_min(freqs) == expected
     assert cost.job_runtime_min(freqs, attempt=2) == 2 * expected
-    assert cost.job_runtime_min(freqs, margin=3.0, minimum_min=3) == math.ceil(3 * 225 / 60)
+    assert cost.job_runtime_min(freqs, margin=3.0, minimum_min=3) == math.ceil(3 * job_s / 60)
+    assert cost.job_runtime_min(freqs, margin=3.0, minimum_min=60) == 60
     # with stiffnesses: the same frequencies, each case times its stiffness factor
     stiff = cost.job_cost_core_s(freqs, [1e6] * 100)
-    assert stiff == pytest.approx(cost.JOB_OVERHEAD_S + 100 * 2.15 * cost.STIFFNESS_COST_FACTOR[6.0])
-    assert cost.job_runtime_min(freqs, E_Pa=[1e6] * 100) == math.ceil(stiff / 60.0)
+    assert stiff == pytest.approx(cost.JOB_OVERHEAD_S
+                                  + 100 * per_case * cost.STIFFNESS_COST_FACTOR[6.0])
+    assert cost.job_runtime_min(freqs, E_Pa=[1e6] * 100) == math.ceil(
+        cost.RUNTIME_MARGIN * stiff / 60.0)
     with pytest.raises(ValueError, match="attempt"):
         cost.job_runtime_min(freqs, attempt=0)
 
@@ -159,6 +166,70 @@ def test_simulate_rules_request_the_cost_and_set_hdf5_locking(tmp_path, workflow
     assert len(ordered) > 1
     for a, b in itertools.pairwise(ordered):
         assert max(a) <= min(b), job_freqs
+
+
+def test_memory_request_grows_with_the_cases_and_the_attempt():
+    assert cost.job_memory_mb(0) == cost.JOB_MEMORY_BASE_MB
+    assert cost.job_memory_mb(100) == cost.JOB_MEMORY_BASE_MB + 100 * cost.JOB_MEMORY_PER_CASE_MB
+    assert cost.job_memory_mb(100, attempt=2) == 2 * cost.job_memory_mb(100)
+    for bad in ({"n_cases": -1}, {"n_cases": 3, "attempt": 0}):
+        with pytest.raises(ValueError):
+            cost.job_memory_mb(**bad)
+
+
+def test_full_study_jobs_ask_for_memory_above_the_measured_peaks():
+    """The MODEL_VERSION 10 full run's 24 jobs (2026-12-23, results/benchmarks/simulate/*.tsv,
+    max_rss in MB): a few (cases, peak) pairs from 18 to 83 cases, the highest peak per case
+    among them. Each such job's request is above its peak."""
+    measured = [(18, 430), (27, 737), (38, 1052), (48, 1375), (50, 1357), (60, 1685),
+                (83, 1674)]
+    for n_cases, peak_mb in measured:
+        assert cost.job_memory_mb(n_cases) >= 1.2 * peak_mb, (n_cases, peak_mb)
+    # the full config's biggest job asks for less than a node's share of a 24 GB machine
+    assert max(cost.job_memory_mb(len(j)) for j in _full_study_jobs()) <= 12000
+
+
+def test_job_priority_is_the_expected_cost():
+    ids = ["E1000000_D0.01_f0.5_mu3000_N40_water", "E2000_D0.01_f5_mu3000_N40_water"]
+    assert cost.job_priority(ids) == round(cost.job_cost_core_s([0.5, 5.0], [1e6, 2e3]))
+    assert cost.job_priority(ids) > cost.job_priority(ids[1:]) > 0
+
+
+def test_fit_case_costs_recovers_known_tables():
+    """Per-case costs made from known tables (a mean per frequency times a factor linear in
+    log10 E between knots) are fitted back exactly, R^2 = 1; a frequency with too few cases is
+    left out, and a decreasing fit is made non-decreasing."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    means = {0.5: 3.0, 1.0: 1.2, 5.0: 0.9}
+    knots = cost.STIFFNESS_KNOTS_LOG10_E
+    true_fac = np.linspace(0.5, 2.0, len(knots))
+    f = rng.choice(list(means), size=400)
+    lg = rng.uniform(knots[0], knots[-1], size=400)
+    fac = np.interp(lg, knots, true_fac)
+    # the frequency's mean of the cases must be the table's: scale each frequency's factors
+    core = np.empty(400)
+    for fv, m in means.items():
+        sel = f == fv
+        core[sel] = m * fac[sel] / fac[sel].mean()
+    f = np.append(f, 2.0)                     # one lonely case at 2 Hz: not in the table
+    lg = np.append(lg, 4.0)
+    core = np.append(core, 50.0)
+    got_means, got_fac, r2 = cost.fit_case_costs(f, 10.0 ** lg, core)
+    assert set(got_means) == set(means)
+    for fv, m in means.items():
+        assert got_means[fv] == pytest.approx(m, abs=0.006)
+    assert r2 > 0.99
+    ratios = np.array([got_fac[k] for k in knots]) / true_fac
+    assert np.allclose(ratios, ratios.mean(), atol=0.02)     # the shape, up to the overall scale
+    # a decreasing truth comes out flat, never decreasing
+    _m, dec, _r2 = cost.fit_case_costs([1.0] * 50, 10.0 ** np.linspace(3, 6, 50),
+                                       np.linspace(2.0, 1.0, 50))
+    vals = [dec[k] for k in knots]
+    assert vals == sorted(vals)
+    with pytest.raises(ValueError, match="cases"):
+        cost.fit_case_costs([1.0], [1e4], [1.0])
 
 
 # ---- dealing cases into ensemble jobs -----------------------------------------------------------

@@ -358,7 +358,28 @@ if SIM_JOBS > 0:
 
 
 def simulate_mem_mb(wildcards, attempt):
-    return 1000 * attempt
+    """``resources: mem_mb`` of a one-case simulate job (eelpipe.run.cost.job_memory_mb)."""
+    from eelpipe.run.cost import job_memory_mb
+
+    return job_memory_mb(1, attempt)
+
+
+def sim_mem_mb(cases):
+    """``resources: mem_mb`` of the simulate job of these case files: a base plus a share per
+    case (eelpipe.run.cost.job_memory_mb; a job holds each case's samples until it is written),
+    times the attempt."""
+    from eelpipe.run.cost import job_memory_mb
+
+    n_cases = len(cases)
+    return lambda wildcards, attempt: job_memory_mb(n_cases, attempt)
+
+
+def sim_priority(cases):
+    """``priority`` of the simulate job of these case files: its expected core-seconds
+    (eelpipe.run.cost.job_priority), so that the longest jobs start first."""
+    from eelpipe.run.cost import job_priority
+
+    return job_priority([os.path.basename(c).removesuffix(".nc") for c in cases])
 
 
 def figure_plan(name, reading=""):

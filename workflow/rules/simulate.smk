@@ -45,10 +45,13 @@ for _chunk, _cases in SIM_CHUNKS.items():
             f"results/benchmarks/simulate/{_chunk}.tsv"
         group:
             "sims"
+        # the longest jobs first (eelpipe.run.cost.job_priority), so that the last ones to
+        # start are the shortest and the cores finish together
+        priority: sim_priority(_cases)
         threads: 1  # Snakemake exports OMP/OPENBLAS/MKL_NUM_THREADS=1: single-threaded BLAS
         resources:
             **_SIM_SET_RESOURCES,
-            mem_mb=lambda wildcards, attempt: 1000 * attempt,
+            mem_mb=sim_mem_mb(_cases),
             runtime=sim_runtime_min(_cases),
         params:
             case_ids=case_ids_of_output,

@@ -1,16 +1,24 @@
 """What simulations cost: the measured core-seconds per case, for dealing cases into ensemble
-jobs, for the scheduler's time requests of the simulate jobs (workflow/rules/simulate.smk) and for
-the ETA of ``eelpipe progress``.
+jobs, for the scheduler's time and memory requests and priorities of the simulate jobs
+(workflow/rules/simulate.smk) and for the ETA of ``eelpipe progress``.
 
 The numbers are measurements, not a model of the solver, from the MODEL_VERSION 8 full run of
 2026-12-20 (``config/config.yaml`` from nothing, 1127 cases in 24 ensemble jobs dealt by
 frequency and stiffness, 2 cores, two jobs at a time): each case file's ``wall_time_s`` (its share
 of its single-threaded ensemble job's integration time), averaged per activation frequency; the
 relative cost of a body of stiffness E against the mean case of its frequency (a fit to those
-shares); and the fixed cost of one job beyond its cases' shares (start-up, imports, calcium
-tables, writing the case files: 1.7 s plus about 0.1 s per case there). Remeasure them when a
-MODEL_VERSION or the job shape changes the cost (``eelpipe progress`` prints the per-frequency
-means of any ``results/``).
+shares, :func:`fit_case_costs`); and the fixed cost of one job beyond its cases' shares (start-up,
+imports, calcium tables, writing the case files: 1.7 s plus about 0.1 s per case there).
+``python scripts/fit_case_costs.py results`` prints the tables of a finished run (``eelpipe
+progress`` prints the per-frequency means of any ``results/``).
+
+**They are MODEL_VERSION 8's on purpose.** Refitted to MODEL_VERSION 10's run of 2026-12-23 (0.5
+Hz: 2.77 core-s per case instead of 2.15) they dealt the stiff 0.5 Hz bodies into ensembles of
+10-16 cases instead of 18-46, and the full config took 1656 s of job time instead of 1460 s (891 s
+wall instead of 797 s). Side by side, those 38 cases took 187 s of CPU in three ensembles (16, 12
+and 10 cases) against 150 s in one: an ensemble pays its per-step overhead until its slowest case
+ends, which the additive per-case cost does not see, and stiff bodies take the most steps
+(docs/performance.md, "The 2026-12-23 night round"). Refit them when the dealing models that.
 """
 
 from __future__ import annotations
@@ -18,6 +26,8 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Iterable, Sequence
+
+import numpy as np
 
 from ..model.params import parse_case_id
 
@@ -43,6 +53,14 @@ JOB_OVERHEAD_S = 10.0
 RUNTIME_MARGIN = 1.0
 #: no job asks for less (minutes): SLURM's granularity
 MIN_RUNTIME_MIN = 1
+
+
+#: memory request of a simulate job: a base plus a share per case (MB). Measured peak RSS of the
+#: MODEL_VERSION 10 full run's 24 jobs: 233 MB + 15.6 MB per case on average, at most 1.44x
+#: that (a job holds each case's samples, 1.3 MB per simulated second, until the case is
+#: written); the request is about twice the average
+JOB_MEMORY_BASE_MB = 300
+JOB_MEMORY_PER_CASE_MB = 30
 
 
 def _interpolate_held(table: dict[float, float], x: float) -> float:
@@ -107,6 +125,24 @@ def job_runtime_min(freqs_Hz: Iterable[float], attempt: int = 1, *,
     return max(minimum_min, math.ceil(estimate_min)) * int(attempt)
 
 
+def job_memory_mb(n_cases: int, attempt: int = 1) -> int:
+    """The memory (MB) to request for one simulate job of ``n_cases`` cases, times ``attempt``."""
+    if attempt < 1:
+        raise ValueError(f"attempt must be >= 1, got {attempt}")
+    if n_cases < 0:
+        raise ValueError(f"n_cases must be >= 0, got {n_cases}")
+    return (JOB_MEMORY_BASE_MB + JOB_MEMORY_PER_CASE_MB * int(n_cases)) * int(attempt)
+
+
+def job_priority(case_ids: Sequence[str]) -> int:
+    """The scheduler priority of the simulate job holding these canonical case ids: its expected
+    core-seconds (:func:`job_cost_core_s`), rounded. Snakemake starts the highest priority first,
+    so the longest jobs run first and the last ones to start are the shortest (the tail of a run
+    on few cores is short: longest processing time first)."""
+    axes = [parse_case_id(c) for c in case_ids]
+    return round(job_cost_core_s([a["freq_Hz"] for a in axes], [a["E_Pa"] for a in axes]))
+
+
 def deal_cases(cases: Iterable[tuple[str, float] | tuple[str, float, float]], n_jobs: int,
                ) -> list[list[str]]:
     """Deal cases into at most ``n_jobs`` ensemble jobs of about equal expected cost, each holding
@@ -153,3 +189,41 @@ def job_runtime_min_of_ids(case_ids: Sequence[str], attempt: int = 1) -> int:
     stiffness read from each id)."""
     axes = [parse_case_id(c) for c in case_ids]
     return job_runtime_min([a["freq_Hz"] for a in axes], attempt, E_Pa=[a["E_Pa"] for a in axes])
+
+
+#: knots (log10 E_Pa) of the stiffness factor's hat functions
+STIFFNESS_KNOTS_LOG10_E: tuple[float, ...] = (3.0, 3.5, 4.0, 4.5, 5.0, 5.5, 6.0)
+
+
+def fit_case_costs(freqs_Hz: Sequence[float], E_Pa: Sequence[float], core_s: Sequence[float],
+                   min_cases: int = 5, knots: Sequence[float] = STIFFNESS_KNOTS_LOG10_E,
+                   ) -> tuple[dict[float, float], dict[float, float], float]:
+    """The cost tables from measured per-case core-seconds (e.g. the case files' ``wall_time_s``
+    of a full run): the mean per frequency (:data:`MEASURED_CASE_CORE_S`, frequencies with at
+    least ``min_cases`` cases), the stiffness factor (:data:`STIFFNESS_COST_FACTOR`: least squares
+    of each case's cost over its frequency's mean by hat functions in log10 E on ``knots``), and
+    the fit's R^2 over those cases (before the factors are made non-decreasing in E). Values rounded to 2 decimals, as the tables hold them."""
+    f = np.asarray(freqs_Hz, dtype=float)
+    lg = np.log10(np.asarray(E_Pa, dtype=float))
+    c = np.asarray(core_s, dtype=float)
+    if not (f.shape == lg.shape == c.shape) or f.size == 0:
+        raise ValueError("freqs_Hz, E_Pa and core_s must be non-empty and of one length")
+    means: dict[float, float] = {}
+    use = np.zeros(f.size, dtype=bool)
+    for fv in np.unique(f):
+        sel = f == fv
+        if sel.sum() >= min_cases:
+            means[float(fv)] = float(c[sel].mean())
+            use |= sel
+    if not means:
+        raise ValueError(f"no frequency has {min_cases} cases")
+    rel = c[use] / np.array([means[float(fv)] for fv in f[use]])
+    x = np.clip(lg[use], knots[0], knots[-1])
+    basis = np.stack([np.interp(x, knots, np.eye(len(knots))[j]) for j in range(len(knots))],
+                     axis=1)                                            # hat functions
+    coef, *_ = np.linalg.lstsq(basis, rel, rcond=None)
+    resid = rel - basis @ coef
+    coef = np.maximum.accumulate(coef)      # non-decreasing in E (the soft end is noise)
+    r2 = 1.0 - float(resid @ resid) / float(((rel - rel.mean()) ** 2).sum())
+    return ({k: round(v, 2) for k, v in means.items()},
+            {float(k): round(float(v), 2) for k, v in zip(knots, coef, strict=True)}, r2)

@@ -56,7 +56,7 @@ default-resources:
   - runtime=30*attempt  # minutes (sbatch -t)
 
 # No set-resources here, on purpose:
-# * the simulate rules set their own mem_mb (1000 MB × attempt) and runtime (the measured
+# * the simulate rules set their own mem_mb (300 MB + 30 MB per case, × attempt) and runtime (the measured
 #   per-case cost of the job's cases, in whole minutes, at least 1, × attempt: eelpipe.run.cost;
 #   2 min for the full study's jobs, which take 0.7-0.9 min alone, docs/cluster.md);
 # * profiles are not merged key by key inside a key: this (workflow) profile overrides
