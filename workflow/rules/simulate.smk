@@ -43,11 +43,11 @@ for _chunk, _cases in SIM_CHUNKS.items():
             f"logs/simulate/{_chunk}.log",
         benchmark:
             f"results/benchmarks/simulate/{_chunk}.tsv"
-        group:
-            "sims"
         # the longest jobs first (eelpipe.run.cost.job_priority), so that the last ones to
         # start are the shortest and the cores finish together
         priority: sim_priority(_cases)
+        group:
+            "sims"
         threads: 1  # Snakemake exports OMP/OPENBLAS/MKL_NUM_THREADS=1: single-threaded BLAS
         resources:
             **_SIM_SET_RESOURCES,
