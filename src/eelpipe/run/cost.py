@@ -27,8 +27,6 @@ import itertools
 import math
 from collections.abc import Iterable, Sequence
 
-import numpy as np
-
 from ..model.params import parse_case_id
 
 #: activation frequency (Hz) -> mean core-seconds per case, MODEL_VERSION 8 full run (24 jobs)
@@ -202,7 +200,10 @@ def fit_case_costs(freqs_Hz: Sequence[float], E_Pa: Sequence[float], core_s: Seq
     of a full run): the mean per frequency (:data:`MEASURED_CASE_CORE_S`, frequencies with at
     least ``min_cases`` cases), the stiffness factor (:data:`STIFFNESS_COST_FACTOR`: least squares
     of each case's cost over its frequency's mean by hat functions in log10 E on ``knots``), and
-    the fit's R^2 over those cases (before the factors are made non-decreasing in E). Values rounded to 2 decimals, as the tables hold them."""
+    the fit's R^2 over those cases (before the factors are made non-decreasing in E). Values
+    rounded to 2 decimals, as the tables hold them."""
+    import numpy as np  # here: the workflow imports this module to parse itself without numpy
+
     f = np.asarray(freqs_Hz, dtype=float)
     lg = np.log10(np.asarray(E_Pa, dtype=float))
     c = np.asarray(core_s, dtype=float)
