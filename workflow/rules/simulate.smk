@@ -43,8 +43,8 @@ for _chunk, _cases in SIM_CHUNKS.items():
             f"logs/simulate/{_chunk}.log",
         benchmark:
             f"results/benchmarks/simulate/{_chunk}.tsv"
-        # the longest jobs first (eelpipe.run.cost.job_priority), so that the last ones to
-        # start are the shortest and the cores finish together
+        # by expected cost (eelpipe.run.cost.job_priority): the simulate jobs start before the
+        # table and figure jobs, the longest expected first, so that the last to start are short
         priority: sim_priority(_cases)
         group:
             "sims"

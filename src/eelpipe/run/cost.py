@@ -13,12 +13,13 @@ imports, calcium tables, writing the case files: 1.7 s plus about 0.1 s per case
 progress`` prints the per-frequency means of any ``results/``).
 
 **They are MODEL_VERSION 8's on purpose.** Refitted to MODEL_VERSION 10's run of 2026-12-23 (0.5
-Hz: 2.77 core-s per case instead of 2.15) they dealt the stiff 0.5 Hz bodies into ensembles of
-10-16 cases instead of 18-46, and the full config took 1656 s of job time instead of 1460 s (891 s
-wall instead of 797 s). Side by side, those 38 cases took 187 s of CPU in three ensembles (16, 12
-and 10 cases) against 150 s in one: an ensemble pays its per-step overhead until its slowest case
-ends, which the additive per-case cost does not see, and stiff bodies take the most steps
-(docs/performance.md, "The 2026-12-23 night round"). Refit them when the dealing models that.
+Hz: 2.77 core-s per case instead of 2.15) they deal the stiff 0.5 Hz bodies into ensembles of
+10-16 cases instead of 18-46. Side by side, those 38 cases took 187 s of CPU in three ensembles
+(16, 12 and 10 cases) against 150 s in one: an ensemble pays its per-step overhead until its
+slowest case ends, which the additive per-case cost does not see, and stiff bodies take the most
+steps (docs/performance.md, "The 2026-12-23 night round"; the full run dealt that way took 1656 s
+of job time against 1460 s, more than those 37 s, but full runs here vary by 5-13 %). Refit them
+when the dealing models that.
 """
 
 from __future__ import annotations
