@@ -43,10 +43,10 @@ ROOT = Path(__file__).resolve().parents[1]
 N_JOBS = 24  # config sim_jobs
 
 
-def full_study_jobs() -> list[list[str]]:
+def full_study_jobs(n_jobs: int = N_JOBS) -> list[list[str]]:
     with open(ROOT / "tests" / "golden" / "study_cases.csv", newline="") as fh:
         ids = [row["case_id"] for row in csv.DictReader(fh)]
-    return cost.deal_case_ids(ids, N_JOBS)
+    return cost.deal_case_ids(ids, n_jobs)
 
 
 def _start_job(ids: list[str], out_dir: Path, src: Path | None = None,
@@ -166,6 +166,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, nargs="+", default=[0, 6, 12, 18, 23],
                     help=f"job numbers (0-{N_JOBS - 1}) to run")
     ap.add_argument("--tsv", type=Path, help="also write the rows to this TSV")
+    ap.add_argument("--sim-jobs", type=int, default=N_JOBS, metavar="N",
+                    help=f"deal the study into N jobs instead of the config's {N_JOBS} (another "
+                         "job shape, e.g. two shapes side by side, one per core)")
     ap.add_argument("--against", type=Path, metavar="DIR",
                     help="a checkout whose package runs each job beside this one")
     ap.add_argument("--from-run", type=Path, metavar="DIR",
@@ -177,7 +180,9 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.against is not None and not (args.against / "src" / "eelpipe").is_dir():
         ap.error(f"--against {args.against}: no src/eelpipe there")
-    jobs = full_study_jobs()
+    jobs = full_study_jobs(args.sim_jobs)
+    if any(not 0 <= j < len(jobs) for j in args.jobs):
+        ap.error(f"--jobs: the study has jobs 0-{len(jobs) - 1}")
     if args.from_run is not None:
         rows = from_run(args.from_run, jobs)
         if args.tsv:
