@@ -131,24 +131,36 @@ def run_alone(args: argparse.Namespace, jobs: list[list[str]], folder: Path) -> 
     return rows
 
 
+def finished_run_jobs(run_dir: Path) -> dict[str, tuple[list[str], float]]:
+    """Job name (simsNNN) -> (the case ids its log says it wrote, its benchmark's wall ``s``) of
+    every simulate job with both a log and a benchmark in a finished workflow run's clone."""
+    out = {}
+    for log in sorted((run_dir / "logs" / "simulate").glob("sims*.log")):
+        bench = run_dir / "results" / "benchmarks" / "simulate" / f"{log.stem}.tsv"
+        if not bench.is_file():
+            continue
+        with open(bench, newline="") as fh:
+            wall = float(next(csv.DictReader(fh, delimiter="\t"))["s"])
+        ids = [Path(line.rsplit("wrote ", 1)[1].strip()).stem
+               for line in log.read_text().splitlines() if " wrote " in line]
+        out[log.stem] = (ids, wall)
+    return out
+
+
 def from_run(run_dir: Path, jobs: list[list[str]]) -> list[list]:
     """The rows of a finished workflow run's simulate jobs (header first); see the docstring."""
     cols = ["job", "cases", "freqs_Hz", "wall_s", "estimate_s", "request_min",
             "request_over_wall"]
     print("\t".join(cols), flush=True)
     rows: list[list] = [cols]
+    finished = finished_run_jobs(run_dir)
     for j, ids in enumerate(jobs):
         name = f"sims{j:03d}"
-        bench = run_dir / "results" / "benchmarks" / "simulate" / f"{name}.tsv"
-        log = run_dir / "logs" / "simulate" / f"{name}.log"
-        if not bench.is_file() or not log.is_file():
+        if name not in finished:
             raise SystemExit(f"{run_dir}: no benchmark or log of job {name} (a full run from "
                              "nothing has them all)")
-        with open(bench, newline="") as fh:
-            wall = float(next(csv.DictReader(fh, delimiter="\t"))["s"])
-        written = sorted(Path(line.rsplit("wrote ", 1)[1].strip()).stem
-                         for line in log.read_text().splitlines() if " wrote " in line)
-        if written != sorted(ids):
+        written, wall = finished[name]
+        if sorted(written) != sorted(ids):
             raise SystemExit(f"{name}: the run's cases are not the ones dealt today "
                              "(another cost table or config?)")
         freqs = [parse_case_id(c)["freq_Hz"] for c in ids]

@@ -27,20 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-
-def _jobs(run: Path) -> list[tuple[list[str], float]]:
-    out = []
-    for log in sorted((run / "logs" / "simulate").glob("sims*.log")):
-        bench = run / "results" / "benchmarks" / "simulate" / f"{log.stem}.tsv"
-        if not bench.is_file():
-            continue
-        ids = [Path(line.rsplit("wrote ", 1)[1].strip()).stem
-               for line in log.read_text().splitlines() if " wrote " in line]
-        with open(bench, newline="") as fh:
-            seconds = float(next(csv.DictReader(fh, delimiter="\t"))["s"])
-        if ids:
-            out.append((ids, seconds))
-    return out
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_job_runtime import finished_run_jobs
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -54,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
             for row in csv.DictReader(fh):
                 counters.setdefault(row["case_id"], (float(row["nfev"]), float(row["nlu"]),
                                                      float(row["n_steps"])))
-        found = _jobs(run)
+        found = [(ids, t) for ids, t in finished_run_jobs(run).values() if ids]
         if not found:
             print(f"{run}: no simulate job benchmarks", file=sys.stderr)
             return 2

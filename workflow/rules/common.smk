@@ -263,11 +263,16 @@ def check_canonical_case(wildcards):
     return p
 
 
+def case_id_of_file(path):
+    """The case id of a case file path (results/cases[/p<key>]/<id>.nc), or of an id itself."""
+    return os.path.basename(path).removesuffix(".nc")
+
+
 def case_ids_of_output(wildcards, output):
     """The case ids of a simulate job: the names of its output files. A param derived from the
     outputs, so Snakemake does not record it: a case's freshness never depends on which other
     cases share its job."""
-    return " ".join(os.path.splitext(os.path.basename(f))[0] for f in output)
+    return " ".join(case_id_of_file(f) for f in output)
 
 
 def simulate_one_case_ids(wildcards, output):
@@ -306,7 +311,7 @@ def sim_runtime_min(cases):
         from eelpipe.run.cost import job_runtime_min_of_ids
 
         ids = cases(wildcards) if callable(cases) else cases
-        ids = [os.path.basename(c).removesuffix(".nc") for c in ids]
+        ids = [case_id_of_file(c) for c in ids]
         return job_runtime_min_of_ids(ids, attempt)
 
     return _runtime
@@ -379,7 +384,7 @@ def sim_priority(cases):
     (eelpipe.run.cost.job_priority), so that the longest jobs start first."""
     from eelpipe.run.cost import job_priority
 
-    return job_priority([os.path.basename(c).removesuffix(".nc") for c in cases])
+    return job_priority([case_id_of_file(c) for c in cases])
 
 
 def figure_plan(name, reading=""):

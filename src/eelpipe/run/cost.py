@@ -124,6 +124,12 @@ def job_runtime_min(freqs_Hz: Iterable[float], attempt: int = 1, *,
     return max(minimum_min, math.ceil(estimate_min)) * int(attempt)
 
 
+def _freqs_and_stiffnesses(case_ids: Sequence[str]) -> tuple[list[float], list[float]]:
+    """freq_Hz and E_Pa of each canonical case id (:func:`eelpipe.model.params.parse_case_id`)."""
+    axes = [parse_case_id(c) for c in case_ids]
+    return [a["freq_Hz"] for a in axes], [a["E_Pa"] for a in axes]
+
+
 def job_memory_mb(n_cases: int, attempt: int = 1) -> int:
     """The memory (MB) to request for one simulate job of ``n_cases`` cases, times ``attempt``."""
     if attempt < 1:
@@ -138,8 +144,7 @@ def job_priority(case_ids: Sequence[str]) -> int:
     core-seconds (:func:`job_cost_core_s`), rounded. Snakemake starts the highest priority first,
     so the longest jobs run first and the last ones to start are the shortest (the tail of a run
     on few cores is short: longest processing time first)."""
-    axes = [parse_case_id(c) for c in case_ids]
-    return round(job_cost_core_s([a["freq_Hz"] for a in axes], [a["E_Pa"] for a in axes]))
+    return round(job_cost_core_s(*_freqs_and_stiffnesses(case_ids)))
 
 
 def deal_cases(cases: Iterable[tuple[str, float] | tuple[str, float, float]], n_jobs: int,
@@ -186,8 +191,8 @@ def deal_case_ids(case_ids: Iterable[str], n_jobs: int) -> list[list[str]]:
 def job_runtime_min_of_ids(case_ids: Sequence[str], attempt: int = 1) -> int:
     """:func:`job_runtime_min` of the job holding these canonical case ids (frequency and
     stiffness read from each id)."""
-    axes = [parse_case_id(c) for c in case_ids]
-    return job_runtime_min([a["freq_Hz"] for a in axes], attempt, E_Pa=[a["E_Pa"] for a in axes])
+    freqs, Es = _freqs_and_stiffnesses(case_ids)
+    return job_runtime_min(freqs, attempt, E_Pa=Es)
 
 
 #: knots (log10 E_Pa) of the stiffness factor's hat functions
