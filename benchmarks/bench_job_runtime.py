@@ -193,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.against is not None and not (args.against / "src" / "eelpipe").is_dir():
         ap.error(f"--against {args.against}: no src/eelpipe there")
     jobs = full_study_jobs(args.sim_jobs)
-    if any(not 0 <= j < len(jobs) for j in args.jobs):
+    if args.from_run is None and any(not 0 <= j < len(jobs) for j in args.jobs):
         ap.error(f"--jobs: the study has jobs 0-{len(jobs) - 1}")
     if args.from_run is not None:
         rows = from_run(args.from_run, jobs)
