@@ -139,8 +139,9 @@ def test_requests_are_within_3x_of_the_measured_job_times():
 
 @pytest.mark.workflow
 def test_simulate_rules_request_the_cost_and_set_hdf5_locking(tmp_path, workflow_copier):
-    """A dry run of the smoke config shows each simulate job's runtime = eelpipe.run.cost's request
-    for its cases, and HDF5_USE_FILE_LOCKING=FALSE in its command."""
+    """A dry run of the smoke config shows each simulate job's runtime, mem_mb and priority =
+    eelpipe.run.cost's request, memory and priority for its cases, and
+    HDF5_USE_FILE_LOCKING=FALSE in its command."""
     wf = workflow_copier(tmp_path / "wf")
     res = subprocess.run([sys.executable, "-m", "snakemake", "-n", "-p", "--workflow-profile",
                           "workflow/profiles/default", "--configfile", "config/smoke.yaml"],
@@ -160,6 +161,10 @@ def test_simulate_rules_request_the_cost_and_set_hdf5_locking(tmp_path, workflow
         assert command.startswith("HDF5_USE_FILE_LOCKING=FALSE eelpipe simulate-cases"), command
         ids = command.split("simulate-cases ")[1].split(" --")[0].split()
         assert runtime == _request_min(ids)
+        mem_mb = int(block.split("mem_mb=")[1].split(",")[0].split()[0])
+        assert mem_mb == cost.job_memory_mb(len(ids))
+        priority = int(block.split("priority:")[1].split()[0])
+        assert priority == cost.job_priority(ids) > 0
         job_freqs[block.split(":")[0].strip()] = [parse_case_id(c)["freq_Hz"] for c in ids]
     # the jobs are dealt by frequency (cost.deal_cases): in job order, no two interleave
     ordered = [job_freqs[k] for k in sorted(job_freqs)]
