@@ -1,7 +1,7 @@
 """How long the full study's simulate jobs take against the time they request (SLURM `runtime`).
 
 Deals the full study's cases (tests/golden/study_cases.csv, the same 1127 ids as the workflow's
-full config) into the workflow's 24 ensemble jobs (eelpipe.run.cost.deal_cases, exactly the jobs of
+full config) into the workflow's 12 ensemble jobs (eelpipe.run.cost.deal_cases, exactly the jobs of
 `snakemake -n` on config/config.yaml from nothing), runs some of them one at a time with
 `eelpipe simulate-cases` into a scratch folder and prints, per job: its cases, frequencies, wall
 and CPU seconds (the job is single-threaded: on a node of its own its wall time is about its CPU
@@ -40,7 +40,7 @@ from eelpipe.model.params import parse_case_id
 from eelpipe.run import cost
 
 ROOT = Path(__file__).resolve().parents[1]
-N_JOBS = 24  # config sim_jobs
+N_JOBS = 12  # config sim_jobs
 
 
 def full_study_jobs(n_jobs: int = N_JOBS) -> list[list[str]]:

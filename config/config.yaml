@@ -52,7 +52,7 @@ sim_overrides: {}
 # Simulate jobs: the cases still to run are dealt into at most this many ensemble jobs by
 # frequency and stiffness at about equal expected cost (a finished case is in no job, so adding a
 # case runs only that case); 0 = one job per case. See config/README.md.
-sim_jobs: 24
+sim_jobs: 12
 
 grids:
   # Fig 3: muscle force over one activation cycle (muscle model alone, no simulation).

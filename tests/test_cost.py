@@ -54,7 +54,7 @@ def test_job_runtime_margin_minimum_and_attempt():
 
 
 #: the full config's sim_jobs (config/config.yaml; the schema's default)
-FULL_STUDY_SIM_JOBS = 24
+FULL_STUDY_SIM_JOBS = 12
 
 
 def _full_study_jobs() -> list[list[str]]:
@@ -118,8 +118,8 @@ def test_stiffness_factor_is_the_measured_fit_interpolated_in_log_E_and_held():
 
 
 def test_requests_are_within_3x_of_the_measured_job_times():
-    """tests/golden/job_times.tsv: 10 of the full study's 24 jobs run alone
-    (benchmarks/bench_job_runtime.py, 2026-12-20). Each job's request (first attempt) is at most
+    """tests/golden/job_times.tsv: the full study's 12 jobs, each run alone on a core
+    (benchmarks/bench_job_runtime.py, 2026-12-24). Each job's request (first attempt) is at most
     3x its measured CPU time (its time on a core of its own) and at least 1.25x it; a retry
     (attempt 2, profile `retries: 1`) gets at least 2.5x."""
     jobs = _full_study_jobs()

@@ -318,7 +318,7 @@ def sim_runtime_min(cases):
 
 
 # ---- simulate jobs: the cases still to run dealt into config["sim_jobs"] ensemble jobs ----------
-SIM_JOBS = int(config.get("sim_jobs", 24))
+SIM_JOBS = int(config.get("sim_jobs", 12))
 
 
 def sim_jobs_of(ids):

@@ -247,7 +247,7 @@ properties:
       0 = one `eelpipe simulate` job per case.
     type: integer
     minimum: 0
-    default: 24
+    default: 12
 
   readings:
     description: >

@@ -2,24 +2,23 @@
 jobs, for the scheduler's time and memory requests and priorities of the simulate jobs
 (workflow/rules/simulate.smk) and for the ETA of ``eelpipe progress``.
 
-The numbers are measurements, not a model of the solver, from the MODEL_VERSION 8 full run of
-2026-12-20 (``config/config.yaml`` from nothing, 1127 cases in 24 ensemble jobs dealt by
+The numbers are measurements, not a model of the solver, from the MODEL_VERSION 10 full run of
+2026-12-23 (``config/config.yaml`` from nothing, 1127 cases in 24 ensemble jobs dealt by
 frequency and stiffness, 2 cores, two jobs at a time): each case file's ``wall_time_s`` (its share
 of its single-threaded ensemble job's integration time), averaged per activation frequency; the
 relative cost of a body of stiffness E against the mean case of its frequency (a fit to those
 shares, :func:`fit_case_costs`); and the fixed cost of one job beyond its cases' shares (start-up,
-imports, calcium tables, writing the case files: 1.7 s plus about 0.1 s per case there).
-``python scripts/fit_case_costs.py results`` prints the tables of a finished run (``eelpipe
-progress`` prints the per-frequency means of any ``results/``).
+imports, calcium tables, writing the case files). ``python scripts/fit_case_costs.py results``
+prints the tables of a finished run (``eelpipe progress`` prints the per-frequency means of any
+``results/``).
 
-**They are MODEL_VERSION 8's on purpose.** Refitted to MODEL_VERSION 10's run of 2026-12-23 (0.5
-Hz: 2.77 core-s per case instead of 2.15) they deal the stiff 0.5 Hz bodies into ensembles of
-10-16 cases instead of 18-46. Side by side, those 38 cases took 187 s of CPU in three ensembles
-(16, 12 and 10 cases) against 150 s in one: an ensemble pays its per-step overhead until its
-slowest case ends, which the additive per-case cost does not see, and stiff bodies take the most
-steps (docs/performance.md, "The 2026-12-23 night round"; the full run dealt that way took 1656 s
-of job time against 1460 s, more than those 37 s, but full runs here vary by 5-13 %). Refit them
-when the dealing models that.
+The full config's 12 jobs (config ``sim_jobs``) dealt with these tables are estimated at 117-119 s
+each and took 107-121 s alone on the 2-core test machine (``tests/golden/job_times.tsv``). Dealt
+into 24 jobs, the same tables split the stiff 0.5 Hz bodies into ensembles of 10-16 cases, which
+costs more than it saves (an ensemble pays its per-step overhead until its slowest case ends,
+which an additive per-case cost does not see; docs/performance.md, "The 2026-12-23 night
+round"); in 12 jobs they are one ensemble of 28 (and the stiffest few, with the soft 1 Hz
+bodies, a second).
 """
 
 from __future__ import annotations
@@ -30,26 +29,27 @@ from collections.abc import Iterable, Sequence
 
 from ..model.params import parse_case_id
 
-#: activation frequency (Hz) -> mean core-seconds per case, MODEL_VERSION 8 full run (24 jobs)
+#: activation frequency (Hz) -> mean core-seconds per case, MODEL_VERSION 10 full run (24 jobs)
 MEASURED_CASE_CORE_S: dict[float, float] = {
-    0.5: 2.15, 1.0: 0.90, 1.5: 0.64, 2.0: 0.77, 2.5: 0.91,
-    3.0: 1.01, 3.5: 1.65, 4.0: 1.47, 4.5: 1.54, 5.0: 1.36,
+    0.5: 2.77, 1.0: 1.18, 1.5: 0.96, 2.0: 0.86, 2.5: 0.85,
+    3.0: 0.78, 3.5: 1.05, 4.0: 1.08, 4.5: 1.18, 5.0: 1.01,
 }
 #: log10(E_Pa) -> cost of a case against the mean of its frequency: least-squares hat-function
-#: fit to the same run's per-case shares (R^2 = 0.61). Stiff bodies cost 5x soft ones: the link
+#: fit to the same run's per-case shares (R^2 = 0.57). Stiff bodies cost 5x soft ones: the link
 #: angular velocities' tolerance floor sets their steps (docs/model-choices.md §12.1).
 STIFFNESS_COST_FACTOR: dict[float, float] = {
-    3.0: 0.42, 3.5: 0.44, 4.0: 0.48, 4.5: 0.70, 5.0: 1.08, 5.5: 1.23, 6.0: 2.04,
+    3.0: 0.44, 3.5: 0.44, 4.0: 0.48, 4.5: 0.70, 5.0: 0.95, 5.5: 1.29, 6.0: 2.14,
 }
-#: fixed seconds of one simulate job beyond its cases' shares (measured: 1.7 s + 0.1 s per case,
-#: about 6 s for a full-config job of 47 cases)
+#: fixed seconds of one simulate job beyond its cases' shares (measured on MODEL_VERSION 8: 1.7 s
+#: + 0.1 s per case, about 11 s for a full-config job of 94 cases)
 JOB_OVERHEAD_S = 10.0
-#: request = margin x estimate, rounded up to whole minutes. 1: the full config's jobs take
-#: 0.7-0.9 min alone on the 2-core test machine (0.8-1.25 min two at a time) and each asks for
-#: 2 min; SLURM's 1-minute granularity is the margin (tests/golden/job_times.tsv,
-#: benchmarks/bench_job_runtime.py; tests/test_cost.py keeps every measured job's request within
-#: 1.25-3x its time). A job that runs out of time is retried once with twice the time (attempt).
-RUNTIME_MARGIN = 1.0
+#: request = margin x estimate, rounded up to whole minutes. The full config's 12 jobs are
+#: estimated at 117-119 s and took 101-119 s of CPU on the 2-core test machine (2026-12-24), so
+#: without a margin they would ask for 2 min, as little as 1.01x their time; with 1.25 each asks
+#: for 3 min, 1.5-1.8x (tests/golden/job_times.tsv, benchmarks/bench_job_runtime.py;
+#: tests/test_cost.py keeps every measured job's request within 1.25-3x its time). A job that
+#: runs out of time is retried once with twice the time (attempt).
+RUNTIME_MARGIN = 1.25
 #: no job asks for less (minutes): SLURM's granularity
 MIN_RUNTIME_MIN = 1
 
