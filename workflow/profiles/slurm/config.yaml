@@ -58,7 +58,7 @@ default-resources:
 # No set-resources here, on purpose:
 # * the simulate rules set their own mem_mb (300 MB + 30 MB per case, × attempt) and runtime (the measured
 #   per-case cost of the job's cases, in whole minutes, at least 1, × attempt: eelpipe.run.cost;
-#   2 min for the full study's jobs, which take 0.7-0.9 min alone, docs/cluster.md);
+#   3 min for the full study's 12 jobs, which take 1.7-2.0 min alone, docs/cluster.md);
 # * profiles are not merged key by key inside a key: this (workflow) profile overrides
 #   whole keys of a --profile given with it. Leaving `set-resources` out lets your own
 #   profile (or --set-resources on the command line) add account and partition:
@@ -67,7 +67,7 @@ default-resources:
 #   All SLURM jobs are simulate jobs: the other rules are localrules.
 
 # The simulate rules carry `group: "sims"` (workflow/rules/simulate.smk): each ensemble job
-# already holds ~47 cases (config sim_jobs); `sims=2` => up to 2 simulate jobs per SLURM job,
+# already holds ~94 cases (config sim_jobs); `sims=2` => up to 2 simulate jobs per SLURM job,
 # run `cores` at a time inside the allocation.
 group-components:
   - sims=2
