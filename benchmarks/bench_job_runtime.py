@@ -20,8 +20,8 @@ package and with the checkout ``DIR`` (e.g. ``git worktree add /tmp/base HEAD~1`
 PYTHONPATH), and prints both times and their ratio; the cases' tables can then be compared with
 ``--keep DIR``: the case files stay in ``DIR/simsNNN/this`` and ``.../against``.
 
-    python benchmarks/bench_job_runtime.py --jobs 0 3 6 9 12 15 18 21 23 [--tsv out.tsv]
-    python benchmarks/bench_job_runtime.py --jobs 0 4 10 22 --against /tmp/base
+    python benchmarks/bench_job_runtime.py --jobs 0 2 4 6 8 11 [--tsv out.tsv]
+    python benchmarks/bench_job_runtime.py --jobs 0 4 8 11 --against /tmp/base
 """
 
 from __future__ import annotations
@@ -175,8 +175,9 @@ def from_run(run_dir: Path, jobs: list[list[str]]) -> list[list]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--jobs", type=int, nargs="+", default=[0, 6, 12, 18, 23],
-                    help=f"job numbers (0-{N_JOBS - 1}) to run")
+    ap.add_argument("--jobs", type=int, nargs="+",
+                    help=f"job numbers (0-{N_JOBS - 1}, or of the --sim-jobs dealing) to run; "
+                         "default: the first, the last and three spread between them")
     ap.add_argument("--tsv", type=Path, help="also write the rows to this TSV")
     ap.add_argument("--sim-jobs", type=int, default=N_JOBS, metavar="N",
                     help=f"deal the study into N jobs instead of the config's {N_JOBS} (another "
@@ -193,6 +194,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.against is not None and not (args.against / "src" / "eelpipe").is_dir():
         ap.error(f"--against {args.against}: no src/eelpipe there")
     jobs = full_study_jobs(args.sim_jobs)
+    if args.jobs is None:
+        n = len(jobs)
+        args.jobs = sorted({0, n // 4, n // 2, 3 * n // 4, n - 1})
     if args.from_run is None and any(not 0 <= j < len(jobs) for j in args.jobs):
         ap.error(f"--jobs: the study has jobs 0-{len(jobs) - 1}")
     if args.from_run is not None:

@@ -13,7 +13,7 @@ prints the tables of a finished run (``eelpipe progress`` prints the per-frequen
 ``results/``).
 
 The full config's 12 jobs (config ``sim_jobs``) dealt with these tables are estimated at 117-119 s
-each and took 107-121 s alone on the 2-core test machine (``tests/golden/job_times.tsv``). Dealt
+each and took 101-119 s of CPU alone on the 2-core test machine (``tests/golden/job_times.tsv``). Dealt
 into 24 jobs, the same tables split the stiff 0.5 Hz bodies into ensembles of 10-16 cases, which
 costs more than it saves (an ensemble pays its per-step overhead until its slowest case ends,
 which an additive per-case cost does not see; docs/performance.md, "The 2026-12-23 night
