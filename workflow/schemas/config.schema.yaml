@@ -494,9 +494,13 @@ properties:
         type: integer
         minimum: 0
       avg_cycles:
-        description: "minimum number of whole cycles averaged for the metrics: the analysis window is max(avg_cycles, m) cycles, m = ceil(steady_span_s f), so it spans at least steady_span_s; default 1"
+        description: "minimum number of whole cycles averaged for the metrics: the analysis window is max(avg_cycles, ceil(analysis_span_s f)) cycles; default 1"
         type: integer
         minimum: 1
+      analysis_span_s:
+        description: "the analysis window spans at least this long: max(avg_cycles, ceil(analysis_span_s f)) cycles (one cycle at every f by default; on the periodic orbit every cycle is the same). 1.0 = MODEL_VERSION 6-10, whose window was at least steady_span_s (five cycles at 5 Hz): docs/model-choices.md §16 [s]; default 0.0"
+        type: number
+        minimum: 0.0
       buckling_rule:
         description: "when a run stops as 'buckled': 'fold' = some joint angle |psi_j| exceeds psi_fold_rad (the chain has folded; K_eff <= 0 alone is recorded, not fatal), 'keff' = the first time min K_eff <= 0 (model §1.3 caution, conservative; never fires with moment = continuum, whose K_eff = 2kw^2 > 0); default 'fold'"
         enum: ["fold", "keff"]

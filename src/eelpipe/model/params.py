@@ -253,9 +253,14 @@ class ModelParams:
                                   "large restart by up to 2 % while its force balance looks "
                                   "steady (docs/model-choices.md §15)", minimum=0)
     avg_cycles: int = _p(1, "1", "minimum number of whole cycles averaged for the metrics: the "
-                         "analysis window is max(avg_cycles, m) cycles, m = ceil(steady_span_s "
-                         "f), so it spans at least steady_span_s",
+                         "analysis window is max(avg_cycles, ceil(analysis_span_s f)) cycles",
                          minimum=1)
+    analysis_span_s: float = _p(0.0, "s", "the analysis window spans at least this long: "
+                                "max(avg_cycles, ceil(analysis_span_s f)) cycles (one cycle at "
+                                "every f by default; on the periodic orbit every cycle is the "
+                                "same). 1.0 = MODEL_VERSION 6-10, whose window was at least "
+                                "steady_span_s (five cycles at 5 Hz): docs/model-choices.md §16",
+                                minimum=0.0)
     buckling_rule: str = _p("fold", "", "when a run stops as 'buckled': 'fold' = some joint angle "
                             "|psi_j| exceeds psi_fold_rad (the chain has folded; K_eff <= 0 alone "
                             "is recorded, not fatal), 'keff' = the first time min K_eff <= 0 "
@@ -328,8 +333,9 @@ class ModelParams:
 
     @property
     def analysis_cycles(self) -> int:
-        """Whole cycles of the analysis window the metrics average: max(avg_cycles, m)."""
-        return max(self.avg_cycles, self.span_cycles)
+        """Whole cycles of the analysis window the metrics average:
+        max(avg_cycles, ceil(analysis_span_s f))."""
+        return max(self.avg_cycles, math.ceil(self.analysis_span_s * self.freq_Hz - 1e-9))
 
     @property
     def stimulus_duty(self) -> float:
