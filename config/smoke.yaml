@@ -23,7 +23,7 @@ case_defaults:
 sim_jobs: 6
 
 # Short runs: steady-state test after 2 s / 2 cycles, stop at 3 s, metrics over the last
-# max(avg_cycles, m) cycles, m = ceil(f x 1 s): one cycle at 1 Hz, two at 2 Hz. No speed restart
+# cycle (avg_cycles = 1; until MODEL_VERSION 10 two at 2 Hz). No speed restart
 # fits before 3 s. Most cases end not_steady; the three 1 Hz cases at D = 0.11 stop on the steady
 # criterion after 3 cycles (MODEL_VERSION 8); the two dry bodies and E = 1 kPa are stationary;
 # tests/test_workflow_config.py requires at least one steady stop in the smoke goldens.

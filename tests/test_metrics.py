@@ -26,11 +26,30 @@ def test_lighthill_efficiency():
 
 def test_dominant_frequency():
     dt = 1e-3
-    t = np.arange(0, 5.0, dt)
+    t = np.arange(5001) * dt                                  # 5 s, both ends sampled
     x = 0.3 * np.sin(2 * np.pi * 1.0 * t) + 0.1 * np.sin(2 * np.pi * 2.0 * t)
-    assert dominant_frequency(x, dt) == pytest.approx(1.0, abs=0.01)
+    assert dominant_frequency(x, dt) == pytest.approx(1.0, abs=1e-9)
     assert dominant_frequency(0.1 * np.cos(2 * np.pi * 3.0 * t + 0.4), dt) == pytest.approx(3.0,
-                                                                                           abs=0.01)
+                                                                                           abs=1e-9)
+
+
+@pytest.mark.parametrize("f_Hz", [0.5, 1.0, 5.0])
+def test_dominant_frequency_of_one_cycle_with_a_drift(f_Hz):
+    """The analysis window is one cycle by default (MODEL_VERSION 11): the lateral COM velocity
+    (at f) and the forward one (at 2 f, riding on an accelerating mean) are resolved exactly, as
+    the harmonics of the window. The Hann-tapered peak search of MODEL_VERSION <= 10 ignored
+    everything below 1.5 / window and put the first at 1.5 f."""
+    n = 400
+    dt = 1.0 / (f_Hz * n)
+    t = np.arange(n + 1) * dt                                  # one period, both ends sampled
+    phase = 2 * np.pi * f_Hz * t
+    lateral = 0.02 * np.sin(phase + 0.3) + 0.004 * np.sin(3 * phase)
+    forward = 0.1 + 0.5 * f_Hz * t + 0.003 * np.cos(2 * phase + 1.0) + 0.001 * np.sin(phase)
+    assert dominant_frequency(lateral, dt) == pytest.approx(f_Hz, rel=1e-12)
+    assert dominant_frequency(forward, dt) == pytest.approx(2 * f_Hz, rel=1e-12)
+    # a pure drift has no oscillation left (its window_oscillation is zero)
+    from eelpipe.results.metrics import window_oscillation
+    np.testing.assert_allclose(window_oscillation(0.1 + 0.5 * t), 0.0, atol=1e-15)
 
 
 def test_mean_speed_and_body_frame():

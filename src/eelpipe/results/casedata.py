@@ -150,7 +150,7 @@ def build_case(res: SimResult) -> CaseData:
     L, T = p.length_m, p.period_s
     nq = ch.nq
     ok = res.status in WITH_METRICS and res.t_cycle.size >= 2
-    # ---- analysis window: the last max(avg_cycles, m) whole cycles ---------------------------
+    # ---- analysis window: the last max(avg_cycles, ceil(analysis_span_s f)) whole cycles -----
     n_cyc = res.t_cycle.size - 1
     k_avg = min(p.analysis_cycles, n_cyc) if ok else 0
     if k_avg >= 1:

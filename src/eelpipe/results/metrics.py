@@ -85,40 +85,46 @@ COM_OSCILLATION_FLOOR_REL = 1e-3
 
 
 def _resolved_frequency(v: Array, dt_s: float, velocity_scale_m_s: float) -> float:
-    """dominant_frequency of a COM velocity, NaN when its oscillation is at the noise floor."""
+    """dominant_frequency of a COM velocity over the analysis window (both ends sampled), NaN
+    when its oscillation is at the noise floor."""
     v = np.asarray(v, float)
-    if v.size < 4 or not velocity_scale_m_s > 0.0:
+    if v.size < 5 or not velocity_scale_m_s > 0.0:
         return float("nan")
-    tt = np.arange(v.size)
-    resid = v - np.polyval(np.polyfit(tt, v, 2), tt)
-    if np.std(resid) < COM_OSCILLATION_FLOOR_REL * velocity_scale_m_s:
+    if np.std(window_oscillation(v)) < COM_OSCILLATION_FLOOR_REL * velocity_scale_m_s:
         return float("nan")
     return dominant_frequency(v, dt_s)
 
 
-def dominant_frequency(signal: Array, dt_s: float) -> float:
-    """Frequency (Hz) of the largest FFT peak of a uniformly sampled signal.
-
-    A quadratic trend is removed first (an accelerating swimmer's forward speed has one) and
-    frequencies below 1.5 / window are ignored (not resolved as an oscillation).
-    """
+def window_oscillation(signal: Array) -> Array:
+    """The oscillating part of a signal sampled over a window of whole periods, both ends
+    included (``signal`` (n + 1,)): the drift over the window (the line through its two end
+    samples, e.g. an accelerating swimmer's speed) and the mean removed, the closing sample
+    dropped. Shape (n,). A signal periodic on the window loses nothing but its mean."""
     x = np.asarray(signal, float)
+    n = x.size - 1
+    x = x[:-1] - (x[-1] - x[0]) * np.arange(n) / n
+    return x - x.mean()
+
+
+def dominant_frequency(signal: Array, dt_s: float) -> float:
+    """Frequency (Hz) of the largest harmonic of a signal over a window of whole periods.
+
+    ``signal`` (n + 1,): samples every ``dt_s`` over the window, both ends included (the
+    analysis window is a whole number of activation cycles, so the motion is periodic on it).
+    After :func:`window_oscillation`, the largest DFT coefficient above 0 Hz gives the
+    frequency j / (n dt): a multiple of 1 / window, exact for a motion periodic on the window
+    (a one-cycle window resolves f, 2f, ...). No taper and no interpolation between bins: on
+    a periodic signal both would only mix neighbouring harmonics (a Hann-tapered peak search
+    over one cycle put the lateral COM frequency of a 1 Hz swimmer at 1.53 Hz;
+    docs/model-choices.md §16). NaN for fewer than four samples.
+    """
+    x = window_oscillation(signal)
     n = x.size
     if n < 4:
         return float("nan")
-    tt = np.arange(n)
-    x = x - np.polyval(np.polyfit(tt, x, 2), tt)
-    pad = 16 * n                                   # zero-padding refines the peak location
-    spec = np.abs(np.fft.rfft(x * np.hanning(n), pad))
-    freqs = np.fft.rfftfreq(pad, dt_s)
-    spec[freqs < 1.5 / (n * dt_s)] = 0.0
-    i = int(np.argmax(spec))
-    if 0 < i < spec.size - 1:   # parabolic refinement of the peak
-        a, b, c = np.log(spec[i - 1:i + 2] + 1e-300)
-        den = a - 2 * b + c
-        shift = 0.5 * (a - c) / den if den != 0 else 0.0
-        return float((i + shift) * (freqs[1] - freqs[0]))
-    return float(freqs[i])
+    spec = np.abs(np.fft.rfft(x))
+    spec[0] = 0.0
+    return float(np.argmax(spec) / (n * dt_s))
 
 
 #: name -> (units, long_name) of every scalar metric of a case file (and of cases.nc). Units are
@@ -217,8 +223,8 @@ def case_metrics(ds: Any) -> dict[str, float]:
         "efficiency": lighthill_efficiency(U, V),
         "traveling_index": zeta,
         "cod_energy_fraction": float(energy[0]),
-        "lateral_com_freq_Hz": _resolved_frequency(v_lat[:-1], dt, f * float(amp[-1])),
-        "forward_com_freq_Hz": _resolved_frequency(v_fwd[:-1], dt, f * float(amp[-1])),
+        "lateral_com_freq_Hz": _resolved_frequency(v_lat, dt, f * float(amp[-1])),
+        "forward_com_freq_Hz": _resolved_frequency(v_fwd, dt, f * float(amp[-1])),
         "muscle_work_per_cycle_J": work / n_cyc,
         "fluid_dissipation_per_cycle_J": fluid / n_cyc,
         "damping_per_cycle_J": damp / n_cyc,

@@ -18,7 +18,7 @@ with a settling cycle and an analysis window since the last restart (docs/model.
 span points after 3m cycles (m = ceil(``steady_span_s`` f)). Either way the run also stops when
 the remaining change of the cycle speed predicted from its last three span points
 (:func:`eelpipe.run.steady.remaining_speed_change`) is below ``steady_tol`` (after ``t_min_s``,
-``min_cycles`` and a whole analysis window of max(``avg_cycles``, m) cycles since the last
+``min_cycles`` and a whole analysis window (:attr:`ModelParams.analysis_cycles`) since the last
 applied restart), or at ``t_max_s``.
 
 The muscle stimulus is discontinuous, but only the calcium kinetics see it; they are integrated

@@ -31,7 +31,7 @@ def steady_stop(p: ModelParams, m: int, k_ref: int, k: int, tk: float,
     U(k-m), U(k) (:func:`remaining_speed_change`) below ``steady_tol`` is steady (``ok``); the
     three speeds and the predicted final one below ``steady_floor_BL_per_s`` is ``stationary``.
     Judged only when the three points lie after the last applied speed restart, a whole analysis
-    window (max(avg_cycles, m) cycles) fits since it, t >= t_min_s and k >= min_cycles."""
+    window (:attr:`ModelParams.analysis_cycles`) fits since it, t >= t_min_s and k >= min_cycles."""
     if k < max(p.min_cycles, 2, k_ref + p.analysis_cycles, k_ref + 1 + 2 * m) \
             or tk < p.t_min_s - 1e-12:
         return None
