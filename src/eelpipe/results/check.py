@@ -66,10 +66,8 @@ TOLERANCES: dict[str, tuple[float, float, str]] = {
     "efficiency_pct": (0.0, 0.5, "figure data: efficiency in %, same band as efficiency"),
     "traveling_index": (0.0, 1e-2, "COD of the window; O(1) quantity"),
     "cod_energy_fraction": (0.0, 1e-2, "COD of the window; O(1) quantity"),
-    "lateral_com_freq_Hz": (1e-2, 1e-6, "largest harmonic of the window: a multiple of "
-                                           "1/window, exact for a periodic motion"),
-    "forward_com_freq_Hz": (1e-2, 1e-6, "largest harmonic of the window: a multiple of "
-                                           "1/window, exact for a periodic motion"),
+    "lateral_com_freq_Hz": (1e-2, 1e-6, "largest harmonic of the window (periodic: exact)"),
+    "forward_com_freq_Hz": (1e-2, 1e-6, "largest harmonic of the window (periodic: exact)"),
     "muscle_work_per_cycle_J": (1e-2, 1e-9, "per-cycle energy over the window"),
     "fluid_dissipation_per_cycle_J": (1e-2, 1e-9, "per-cycle energy over the window"),
     "damping_per_cycle_J": (1e-2, 1e-9, "per-cycle energy over the window"),
