@@ -38,9 +38,11 @@ def test_swims_head_first(short_run):
 
 
 def test_lateral_com_velocity_oscillates_at_f(short_run):
+    """The lateral COM velocity's largest harmonic over the 3-cycle window is f, the forward
+    one's 2 f (the window's harmonics are f/3 apart, so a neighbour would be 33 % off)."""
     _, ds = short_run
-    assert float(ds.lateral_com_freq_Hz) == pytest.approx(F_HZ, rel=0.05)
-    assert float(ds.forward_com_freq_Hz) == pytest.approx(2 * F_HZ, rel=0.05)
+    assert float(ds.lateral_com_freq_Hz) == pytest.approx(F_HZ, rel=1e-6)
+    assert float(ds.forward_com_freq_Hz) == pytest.approx(2 * F_HZ, rel=1e-6)
 
 
 def test_energy_balance_over_a_cycle(short_run):

@@ -47,9 +47,14 @@ def test_dominant_frequency_of_one_cycle_with_a_drift(f_Hz):
     forward = 0.1 + 0.5 * f_Hz * t + 0.003 * np.cos(2 * phase + 1.0) + 0.001 * np.sin(phase)
     assert dominant_frequency(lateral, dt) == pytest.approx(f_Hz, rel=1e-12)
     assert dominant_frequency(forward, dt) == pytest.approx(2 * f_Hz, rel=1e-12)
-    # a pure drift has no oscillation left (its window_oscillation is zero)
+    # a quadratic drift is taken out whole: no oscillation is left, and on top of a periodic
+    # signal the periodic part comes back (minus its mean)
     from eelpipe.results.metrics import window_oscillation
-    np.testing.assert_allclose(window_oscillation(0.1 + 0.5 * t), 0.0, atol=1e-15)
+    drift = 0.1 + 0.5 * f_Hz * t - 2.0 * (f_Hz * t) ** 2
+    np.testing.assert_allclose(window_oscillation(drift), 0.0, atol=1e-12)
+    np.testing.assert_allclose(window_oscillation(lateral + drift),   # to the end slopes'
+                               lateral[:-1] - lateral[:-1].mean(), atol=1e-6)  # differences
+    assert dominant_frequency(forward - 2.0 * (f_Hz * t) ** 2, dt) == pytest.approx(2 * f_Hz)
 
 
 def test_mean_speed_and_body_frame():

@@ -97,12 +97,18 @@ def _resolved_frequency(v: Array, dt_s: float, velocity_scale_m_s: float) -> flo
 
 def window_oscillation(signal: Array) -> Array:
     """The oscillating part of a signal sampled over a window of whole periods, both ends
-    included (``signal`` (n + 1,)): the drift over the window (the line through its two end
-    samples, e.g. an accelerating swimmer's speed) and the mean removed, the closing sample
-    dropped. Shape (n,). A signal periodic on the window loses nothing but its mean."""
+    included (``signal`` (n + 1,), n >= 4): the drift b t + c t^2 that makes the rest match in
+    value and slope at the two ends (an accelerating swimmer's speed; slopes by second-order
+    one-sided differences) and the mean removed, the closing sample dropped. Shape (n,). A
+    periodic signal plus a quadratic drift gives back the periodic part (minus its mean)."""
     x = np.asarray(signal, float)
     n = x.size - 1
-    x = x[:-1] - (x[-1] - x[0]) * np.arange(n) / n
+    tt = np.arange(n + 1) / n                                   # window time, 0..1
+    slope0 = (-3.0 * x[0] + 4.0 * x[1] - x[2]) * n / 2.0        # dx/d(tt) at the ends
+    slope1 = (3.0 * x[-1] - 4.0 * x[-2] + x[-3]) * n / 2.0
+    c = 0.5 * (slope1 - slope0)
+    b = x[-1] - x[0] - c
+    x = (x - b * tt - c * tt * tt)[:-1]
     return x - x.mean()
 
 
@@ -111,7 +117,7 @@ def dominant_frequency(signal: Array, dt_s: float) -> float:
 
     ``signal`` (n + 1,): samples every ``dt_s`` over the window, both ends included (the
     analysis window is a whole number of activation cycles, so the motion is periodic on it).
-    After :func:`window_oscillation`, the largest DFT coefficient above 0 Hz gives the
+    After :func:`window_oscillation` (its quadratic drift removed), the largest DFT coefficient above 0 Hz gives the
     frequency j / (n dt): a multiple of 1 / window, exact for a motion periodic on the window
     (a one-cycle window resolves f, 2f, ...). No taper and no interpolation between bins: on
     a periodic signal both would only mix neighbouring harmonics (a Hann-tapered peak search
