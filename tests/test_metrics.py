@@ -55,6 +55,7 @@ def test_dominant_frequency_of_one_cycle_with_a_drift(f_Hz):
     np.testing.assert_allclose(window_oscillation(lateral + drift),   # to the end slopes'
                                lateral[:-1] - lateral[:-1].mean(), atol=1e-6)  # differences
     assert dominant_frequency(forward - 2.0 * (f_Hz * t) ** 2, dt) == pytest.approx(2 * f_Hz)
+    assert np.isnan(dominant_frequency(lateral[:4], dt))         # too short to say
 
 
 def test_mean_speed_and_body_frame():

@@ -117,17 +117,17 @@ def dominant_frequency(signal: Array, dt_s: float) -> float:
 
     ``signal`` (n + 1,): samples every ``dt_s`` over the window, both ends included (the
     analysis window is a whole number of activation cycles, so the motion is periodic on it).
-    After :func:`window_oscillation` (its quadratic drift removed), the largest DFT coefficient above 0 Hz gives the
-    frequency j / (n dt): a multiple of 1 / window, exact for a motion periodic on the window
-    (a one-cycle window resolves f, 2f, ...). No taper and no interpolation between bins: on
-    a periodic signal both would only mix neighbouring harmonics (a Hann-tapered peak search
-    over one cycle put the lateral COM frequency of a 1 Hz swimmer at 1.53 Hz;
-    docs/model-choices.md §16). NaN for fewer than four samples.
+    After :func:`window_oscillation` (its quadratic drift removed), the largest DFT coefficient
+    above 0 Hz gives the frequency j / (n dt): a multiple of 1 / window, exact for a motion
+    periodic on the window (a one-cycle window resolves f, 2f, ...). No taper and no
+    interpolation between bins: on a periodic signal both would only mix neighbouring
+    harmonics (a Hann-tapered peak search over one cycle put the lateral COM frequency of a
+    1 Hz swimmer at 1.53 Hz; docs/model-choices.md §16). NaN for fewer than five samples.
     """
+    if np.size(signal) < 5:
+        return float("nan")
     x = window_oscillation(signal)
     n = x.size
-    if n < 4:
-        return float("nan")
     spec = np.abs(np.fft.rfft(x))
     spec[0] = 0.0
     return float(np.argmax(spec) / (n * dt_s))
