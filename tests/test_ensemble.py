@@ -81,8 +81,11 @@ def test_reference_solver_is_refused_in_an_ensemble():
 # the 1 Hz mate restarts at 1.0 s and runs to its t_max_s = 2.5 s (not_steady, last whole cycle
 # at 2 s); 15 s for this test. With EnsembleRadau.restart() mutated to also clear every
 # batch-mate's step history (h_abs_old, err_old) this test fails (the 1 Hz mate takes 222 steps
-# in the batch instead of its 225 alone) while the t_end_s tests above pass.
-SPAN = {"steady_span_s": 0.5}
+# in the batch instead of its 225 alone) while the t_end_s tests above pass. The window spans at
+# least the half-second span too (analysis_span_s = 0.5, MODEL_VERSION 10's rule at this span):
+# with MODEL_VERSION 11's one-cycle window the target and the 3 Hz mate both stop at 3.0 s, and
+# the test needs them to retire at different times.
+SPAN = {"steady_span_s": 0.5, "analysis_span_s": 0.5}
 RESTART_TARGET = ModelParams(E_Pa=1e4, D=0.11, freq_Hz=2.0, **SPAN)
 RESTART_MATES = [ModelParams(E_Pa=1e4, D=0.05, freq_Hz=3.0, **SPAN),
                  ModelParams(t_max_s=2.5, **SPAN)]
