@@ -90,9 +90,10 @@ def _resolved_frequency(v: Array, dt_s: float, velocity_scale_m_s: float) -> flo
     v = np.asarray(v, float)
     if v.size < 5 or not velocity_scale_m_s > 0.0:
         return float("nan")
-    if np.std(window_oscillation(v)) < COM_OSCILLATION_FLOOR_REL * velocity_scale_m_s:
+    x = window_oscillation(v)
+    if np.std(x) < COM_OSCILLATION_FLOOR_REL * velocity_scale_m_s:
         return float("nan")
-    return dominant_frequency(v, dt_s)
+    return _largest_harmonic_Hz(x, dt_s)
 
 
 def window_oscillation(signal: Array) -> Array:
@@ -126,11 +127,15 @@ def dominant_frequency(signal: Array, dt_s: float) -> float:
     """
     if np.size(signal) < 5:
         return float("nan")
-    x = window_oscillation(signal)
-    n = x.size
+    return _largest_harmonic_Hz(window_oscillation(signal), dt_s)
+
+
+def _largest_harmonic_Hz(x: Array, dt_s: float) -> float:
+    """j / (n dt) of the largest DFT coefficient above 0 Hz of :func:`window_oscillation`'s
+    output ``x`` (n,)."""
     spec = np.abs(np.fft.rfft(x))
     spec[0] = 0.0
-    return float(np.argmax(spec) / (n * dt_s))
+    return float(np.argmax(spec) / (x.size * dt_s))
 
 
 #: name -> (units, long_name) of every scalar metric of a case file (and of cases.nc). Units are
