@@ -67,8 +67,9 @@ CI_TOLERANCES = {
 AIM = {"U_rel": 0.05, "V_rel": 0.05, "eta_abs": 0.01, "zeta_abs": 0.05}
 #: targets the calibrated model does NOT reach (the honest part; see docs/model-choices.md)
 MISSED: tuple[str, ...] = ()
-#: B3: the study's |U(N=100)/U(N=40) - 1| < 0.1 %; the model gives -0.03 % at the steady state
-#: (MODEL_VERSION 8: U40 = 0.586007, U100 = 0.586092 BL/s, +0.014 %; steady runs of the defaults)
+#: B3: the study's |U(N=100)/U(N=40) - 1| < 0.1 %; steady runs of the defaults give
+#: MODEL_VERSION 8: U40 = 0.586007, U100 = 0.586092 BL/s (+0.014 %);
+#: MODEL_VERSION 11: U40 = 0.585525, U100 = 0.585800 BL/s (+0.047 %)
 B3_STUDY_REL = 1.0e-3
 
 
