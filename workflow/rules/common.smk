@@ -105,7 +105,7 @@ BASE = config["baseline"]
 
 #: reading name -> its model-parameter overrides (sim_overrides, then the reading's own)
 try:
-    READING_OVERRIDES = resolve_readings(config.get("readings") or {}, SIM_OVERRIDES)
+    READING_OVERRIDES = resolve_readings(config["readings"] or {}, SIM_OVERRIDES)
 except ReadingError as exc:
     raise ConfigError(str(exc)) from None
 READINGS = list(READING_OVERRIDES)
@@ -318,7 +318,8 @@ def sim_runtime_min(cases):
 
 
 # ---- simulate jobs: the cases still to run dealt into config["sim_jobs"] ensemble jobs ----------
-SIM_JOBS = int(config.get("sim_jobs", 12))
+# (the schema sets its default: validate() above fills in every absent key that has one)
+SIM_JOBS = int(config["sim_jobs"])
 
 
 def sim_jobs_of(ids):
