@@ -7,4 +7,4 @@ from __future__ import annotations
 __version__ = "0.1.0"
 
 #: bump when a change alters simulated numbers; the workflow reruns simulations when it changes
-MODEL_VERSION = "11"
+MODEL_VERSION = "12"

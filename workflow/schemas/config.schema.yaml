@@ -358,6 +358,9 @@ properties:
         description: "SR uptake constant S; default 6.0"
         type: number
         minimum: 0.0
+      calcium_start:
+        description: "the muscles' calcium kinetics at t = 0 (docs/model.md §4.3): 'periodic' = every muscle on its periodic calcium orbit at its own stimulus phase from the start (the body still starts straight and at rest; the periodic state does not depend on it, and the run reaches it sooner: docs/model-choices.md §17); 'rest' = Ca = CaF = 0, each muscle at rest until its first stimulus onset (model §3.3; MODEL_VERSION 1-11); default 'periodic'"
+        enum: ["periodic", "rest"]
       P0_mN_mm2:
         description: "maximal isometric stress P0 [mN mm-2]; default 60.86"
         type: number

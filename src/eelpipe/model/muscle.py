@@ -97,7 +97,9 @@ def table_position(x: Array, n_tab: Array | int, n_per_cycle: int, row0: Array,
 
 
 class CalciumTable:
-    """CaF(t) for a set of muscles that all start at rest at t = 0, as a C^1 function.
+    """CaF(t) for a set of muscles, as a C^1 function; with ``p.calcium_start = 'rest'`` they all
+    start at rest at t = 0, with ``'periodic'`` (the default) every muscle reads its periodic orbit
+    from t = 0 (its phase moved on by the :attr:`n_transient_cycles` of the table).
 
     Every muscle sees the same periodic stimulus shifted by its phase lag ``lag`` (cycles). A
     muscle whose stimulus is off at t = 0 stays at rest until its first onset, so all such muscles
@@ -175,6 +177,11 @@ class CalciumTable:
         self.coef = coef.reshape(4, -1)
         self.row0 = self.cls * (n_tab + 1)
         self._dval_scale = f * n_per_cycle                             # d(local)/dt
+        self.n_transient_cycles = n_tab // n_per_cycle
+        if p.calcium_start == "periodic":
+            # every muscle on the periodic orbit from t = 0: its local phase moved on by whole
+            # cycles past the tabulated transient (the table wraps into its periodic last cycle)
+            self.offset = self.offset + self.n_transient_cycles
 
     # -------------------------------------------------------------------------------------------
     def _coefficients(self, t_s: float | Array) -> tuple[Array, Array]:
@@ -205,7 +212,7 @@ class CalciumTable:
 
 #: ModelParams fields a CalciumTable depends on (besides the phase lags)
 CALCIUM_FIELDS = ("freq_Hz", "stimulus_duty", "ca_C", "ca_S", "k1_per_s", "k2_per_s", "k3_per_s",
-                  "k4_per_s")
+                  "k4_per_s", "calcium_start")
 _TABLES: dict[tuple[object, ...], CalciumTable] = {}
 
 
@@ -214,7 +221,7 @@ def calcium_table(lag_cycles: Array, p: ModelParams) -> CalciumTable:
     f (and the calcium constants and phase lags) share one table (building one costs
     0.2-0.6 s). Tables are read-only after construction, so sharing cannot couple cases."""
     lag = np.ascontiguousarray(lag_cycles, dtype=float)
-    key = (lag.tobytes(), *(float(getattr(p, f)) for f in CALCIUM_FIELDS))
+    key = (lag.tobytes(), *(getattr(p, f) for f in CALCIUM_FIELDS))
     table = _TABLES.get(key)
     if table is None:
         if len(_TABLES) >= 64:

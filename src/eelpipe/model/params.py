@@ -121,6 +121,14 @@ class ModelParams:
     k4_per_s: float = _p(45.0, "s-1", "calcium unbinding rate k4", minimum=0.0)
     ca_C: float = _p(2.0, "1", "total calcium C", minimum=0.0)
     ca_S: float = _p(6.0, "1", "SR uptake constant S", minimum=0.0)
+    calcium_start: str = _p("periodic", "", "the muscles' calcium kinetics at t = 0 "
+                            "(docs/model.md §4.3): 'periodic' = every muscle on its periodic "
+                            "calcium orbit at its own stimulus phase from the start (the body "
+                            "still starts straight and at rest; the periodic state does not "
+                            "depend on it, and the run reaches it sooner: "
+                            "docs/model-choices.md §17); 'rest' = Ca = CaF = 0, each muscle at "
+                            "rest until its first stimulus onset (model §3.3; MODEL_VERSION "
+                            "1-11)", choices=("periodic", "rest"))
     P0_mN_mm2: float = _p(60.86, "mN mm-2", "maximal isometric stress P0", minimum=0.0,
                           exclusive_min=True)
     Lm0_mm: float = _p(2.7, "mm", "muscle reference length", minimum=0.0, exclusive_min=True)
