@@ -24,9 +24,9 @@ sim_jobs: 6
 
 # Short runs: steady-state test after 2 s / 2 cycles, stop at 3 s, metrics over the last
 # cycle (avg_cycles = 1; until MODEL_VERSION 10 two at 2 Hz). No speed restart
-# fits before 3 s. With MODEL_VERSION 11, 13 cases stop steady (on the force balance after 3
-# cycles at 1 Hz or 6 at 2 Hz; the three 1 Hz cases at D = 0.11 on the three-point criterion),
-# 6 end not_steady, the two dry bodies and E = 1 kPa are stationary;
+# fits before 3 s. With MODEL_VERSION 12, 13 cases stop steady on the force balance (after 2 or
+# 3 cycles at 1 Hz, 6 at 2 Hz), 6 end not_steady, the two dry bodies and E = 1 kPa are
+# stationary;
 # tests/test_workflow_config.py requires at least one steady stop in the smoke goldens.
 sim_overrides:
   t_min_s: 2.0

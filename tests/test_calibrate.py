@@ -69,7 +69,8 @@ AIM = {"U_rel": 0.05, "V_rel": 0.05, "eta_abs": 0.01, "zeta_abs": 0.05}
 MISSED: tuple[str, ...] = ()
 #: B3: the study's |U(N=100)/U(N=40) - 1| < 0.1 %; steady runs of the defaults give
 #: MODEL_VERSION 8: U40 = 0.586007, U100 = 0.586092 BL/s (+0.014 %);
-#: MODEL_VERSION 11: U40 = 0.585525, U100 = 0.585800 BL/s (+0.047 %)
+#: MODEL_VERSION 11: U40 = 0.585525, U100 = 0.585800 BL/s (+0.047 %);
+#: MODEL_VERSION 12: U40 = 0.586108, U100 = 0.586082 BL/s (-0.004 %)
 B3_STUDY_REL = 1.0e-3
 
 
@@ -125,6 +126,26 @@ def test_B5_travelling_index(baseline):
     assert m["zeta"] == pytest.approx(ACHIEVED["zeta"], abs=CI_TOLERANCES["zeta_abs"])
     ok = abs(m["zeta"] - STUDY["zeta"]) <= AIM["zeta_abs"]
     assert ok == ("B5" not in MISSED)
+
+
+@pytest.mark.slow
+def test_the_steady_state_does_not_depend_on_the_calcium_start(baseline):
+    """The default start (muscles on their periodic calcium orbit, docs/model.md §4.3) and the
+    study's (Ca = CaF = 0, each muscle at rest until its first onset) end on the same periodic
+    swimming: the metrics agree within what the steady stop leaves (steady_tol = 2e-3 on U;
+    measured, MODEL_VERSION 12: U 0.586108 against 0.585525, +1.0e-3; V_curv -3e-6 relative;
+    eta +2.9e-4; zeta +3e-6), while the rest start takes its own path there."""
+    res_p, m_p = baseline
+    assert res_p.params.calcium_start == "periodic"
+    res_r = simulate_case(ModelParams(calcium_start="rest"))
+    assert res_r.status == "ok", res_r.message
+    ds = build_dataset(res_r)
+    assert abs(float(ds["speed_BL_per_s"].values) / m_p["U"] - 1) < 2.0e-3
+    assert abs(float(ds["wave_speed_curv_BL_per_s"].values) / m_p["V_curv"] - 1) < 1.0e-4
+    assert abs(float(ds["efficiency"].values) - m_p["eta"]) < 1.0e-3
+    assert abs(float(ds["traveling_index"].values) - m_p["zeta"]) < 1.0e-4
+    # the two starts are different runs (not the same numbers twice)
+    assert res_r.stats["n_steps"] != res_p.stats["n_steps"]
 
 
 @pytest.mark.slow

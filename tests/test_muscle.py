@@ -43,11 +43,42 @@ def _direct(lag, p, t_end):
 
 @pytest.mark.parametrize("lag", [0.0, 0.1, 0.45, 0.7, 1.3])
 def test_table_matches_direct_integration(lag):
-    p = ModelParams(freq_Hz=2.0)
+    """calcium_start = 'rest': the table is the kinetics integrated from Ca = CaF = 0."""
+    p = ModelParams(freq_Hz=2.0, calcium_start="rest")
     table = mus.CalciumTable(np.array([lag]), p)
     t, caf_ref = _direct(lag, p, 6.0)
     caf_tab = np.array([table.caf(tt)[0][0] for tt in t])
     np.testing.assert_allclose(caf_tab, caf_ref, atol=2e-7)
+
+
+@pytest.mark.parametrize("f", [0.5, 2.0, 5.0])
+def test_periodic_start_is_the_rest_start_after_its_transient(f):
+    """calcium_start = 'periodic' (the default): from t = 0 every muscle is where a muscle
+    started from rest is once its transient has died out, i.e. on its periodic orbit; checked
+    against the rest start read whole cycles later and against a direct integration from rest
+    over 20 cycles, for muscles whose stimulus is on and off at t = 0."""
+    lags = np.array([0.0, 0.1, 0.45, 0.7, 1.3])
+    T = 1.0 / f
+    rest = mus.CalciumTable(lags, ModelParams(freq_Hz=f, calcium_start="rest"))
+    per = mus.CalciumTable(lags, ModelParams(freq_Hz=f))
+    assert ModelParams().calcium_start == "periodic"
+    n = per.n_transient_cycles
+    assert n >= 2                                     # there is a transient to skip
+    t = np.linspace(0.0, 2.0 * T, 801)
+    caf_per, dcaf_per = per.caf(t)
+    caf_rest, dcaf_rest = rest.caf(t + (n + 1) * T)
+    np.testing.assert_allclose(caf_per, caf_rest, atol=1e-9)
+    np.testing.assert_allclose(dcaf_per, dcaf_rest, atol=1e-6 * f)
+    np.testing.assert_allclose(per.caf(t + T)[0], caf_per, atol=1e-9)   # periodic from t = 0
+    assert np.all(caf_per[0] > 0.0)                   # no muscle at rest at t = 0
+    assert np.any(caf_rest[0] > 0.0) and np.any(rest.caf(0.0)[0] == 0.0)
+    # the periodic orbit is where a direct integration from rest ends up
+    for j in (0, 3):
+        p_rest = ModelParams(freq_Hz=f, calcium_start="rest")
+        t_d, caf_d = _direct(lags[j], p_rest, 20.0 * T)
+        late = t_d > 18.0 * T
+        caf_tab = per.caf(t_d[late] - 18.0 * T)[0][:, j]
+        np.testing.assert_allclose(caf_tab, caf_d[late], atol=2e-7)
 
 
 def test_table_is_c1_in_time():

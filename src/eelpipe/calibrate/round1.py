@@ -166,8 +166,9 @@ ROUND1_BASE = ModelParams(moment="linear", C_D=1.0, C_T=2.7, s_active_end_L=1.0,
                           # defaults that MODEL_VERSION 8 changed, pinned to round 1's model
                           force_scaling="absolute", cod_frame="com",
                           steady_floor_BL_per_s=0.0, alpha_m_s_mm=0.4, duty_scaling="fraction",
-                          # and the run protocol that MODEL_VERSION 9 and 11 changed
-                          speed_restart_rule="aitken", speed_restarts=2, analysis_span_s=1.0)
+                          # and the run protocol that MODEL_VERSION 9, 11 and 12 changed
+                          speed_restart_rule="aitken", speed_restarts=2, analysis_span_s=1.0,
+                          calcium_start="rest")
 
 
 class Runner:

@@ -113,8 +113,9 @@ SEARCH_BASE = ModelParams(s_active_end_L=1.0, active_edge="joint",
                           # defaults that MODEL_VERSION 8 changed, pinned to round 2's model
                           force_scaling="absolute", cod_frame="com", steady_floor_BL_per_s=0.0,
                           alpha_m_s_mm=0.4, duty_scaling="fraction",
-                          # and the run protocol that MODEL_VERSION 9 and 11 changed
-                          speed_restart_rule="aitken", speed_restarts=2, analysis_span_s=1.0)
+                          # and the run protocol that MODEL_VERSION 9, 11 and 12 changed
+                          speed_restart_rule="aitken", speed_restarts=2, analysis_span_s=1.0,
+                          calcium_start="rest")
 #: stage R5 (docs/model-choices.md §5.4): the chosen candidate with the muscled span that makes
 #: the baseline converge in N (found in the B3 study after R1-R4), confirmed on the baseline at
 #: N = 40 and N = 100 (steady) and on every probe

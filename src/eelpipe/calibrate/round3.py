@@ -72,7 +72,7 @@ BASE = {"mu_b_Pa_s": STUDY_MU_B_PA_S, "n_links": STUDY_N_LINKS, "fluid": True, "
         "t_max_s": 60.0,
         "min_cycles": 1, "steady_tol": 2.0e-3, "steady_span_s": 1.0, "avg_cycles": 1,
         "speed_restarts": 2, "speed_restart_rule": "aitken", "atol_scale": 1.0, "rtol": 1.0e-3,
-        "analysis_span_s": 1.0}
+        "analysis_span_s": 1.0, "calcium_start": "rest"}
 #: the MODEL_VERSION 7 values of the defaults that MODEL_VERSION 8 changed (from this round),
 #: applied under every candidate so that the round reproduces with any later package defaults
 PINNED = {"force_scaling": "absolute", "sigma_ref_Pa": 2.0e6, "sigma_ref_per_E": 20.0,

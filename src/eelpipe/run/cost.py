@@ -14,8 +14,9 @@ prints the tables of a finished run (``eelpipe progress`` prints the per-frequen
 
 The full config's 12 jobs (config ``sim_jobs``) dealt with these tables are estimated at 117-119 s
 each and took 101-119 s of CPU alone on the 2-core test machine with MODEL_VERSION 10, 74-123 s
-with MODEL_VERSION 11, whose one-cycle window makes the 1.5-5 Hz cases 13-39 % cheaper
-(``tests/golden/job_times.tsv``). The tables stay MODEL_VERSION 10's: refitted to MODEL_VERSION 11
+with MODEL_VERSION 11, whose one-cycle window makes the 1.5-5 Hz cases 13-39 % cheaper, and
+60-86 s with MODEL_VERSION 12 (on a faster hour; 12 % less CPU than MODEL_VERSION 11 side by
+side, ``tests/golden/job_times.tsv``). The tables stay MODEL_VERSION 10's: refitted to MODEL_VERSION 11
 they would split the stiff 0.5 Hz bodies over two jobs (docs/performance.md). Dealt
 into 24 jobs, the same tables split the stiff 0.5 Hz bodies into ensembles of 10-16 cases, which
 costs more than it saves (an ensemble pays its per-step overhead until its slowest case ends,
@@ -47,9 +48,9 @@ STIFFNESS_COST_FACTOR: dict[float, float] = {
 #: + 0.1 s per case, about 11 s for a full-config job of 94 cases)
 JOB_OVERHEAD_S = 10.0
 #: request = margin x estimate, rounded up to whole minutes. The full config's 12 jobs are
-#: estimated at 117-119 s and took 74-123 s of CPU on the 2-core test machine (MODEL_VERSION 11,
-#: 2026-12-24), so without a margin they would ask for 2 min, less than the longest takes;
-#: with 1.25 each asks for 3 min, 1.46-2.44x (tests/golden/job_times.tsv,
+#: estimated at 117-119 s and took 60-86 s of CPU on the 2-core test machine (MODEL_VERSION 12,
+#: 2026-12-24; MODEL_VERSION 11: 74-123 s, more than 2 min for the longest);
+#: with 1.25 each asks for 3 min, 2.08-3.0x (tests/golden/job_times.tsv,
 #: benchmarks/bench_job_runtime.py;
 #: tests/test_cost.py keeps every measured job's request within 1.25-3x its time). A job that
 #: runs out of time is retried once with twice the time (attempt).
