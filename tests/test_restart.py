@@ -113,7 +113,13 @@ def test_the_state_recorded_at_a_restart_is_the_restarted_one():
     """At a restart instant t_k the cycle record and the output sample hold the restarted state
     (with ``speed_settle_cycles`` = 0 the analysis window starts there): the forward COM
     velocity jumps between the samples t_k - dt and t_k, by the restart's dU, and the jumps add
-    up to the run's total dU."""
+    up to the run's total dU.
+
+    At a restart instant both are the restarted state itself, bit for bit. At the other cycle
+    boundaries both are the last step's collocation polynomial at t_k, evaluated once for the
+    cycle record and once among the step's output samples (a matrix product over another number
+    of points), so they agree to rounding, not necessarily bit for bit (MODEL_VERSION 12's
+    baseline: 1 ulp in one of 159 components at t = 4 s)."""
     p = ModelParams()
     res = simulate_case(p)
     ch, nq = res.chain, res.chain.nq
@@ -124,11 +130,16 @@ def test_the_state_recorded_at_a_restart_is_the_restarted_one():
     for k, tk in enumerate(res.t_cycle[1:-1], start=1):
         i = int(np.argmin(np.abs(res.t - tk)))
         assert abs(res.t[i] - tk) < 1e-9
-        np.testing.assert_array_equal(res.y[i], res.y_cycle[k])
         jumps.append(v_fwd[i] - v_fwd[i - 1])
+        # a large restart (its jump), and the last restart (its time is in the stats)
+        if abs(jumps[-1]) > 1e-3 or tk == res.stats["speed_restart_t_s"]:
+            np.testing.assert_array_equal(res.y[i], res.y_cycle[k])
+        else:
+            np.testing.assert_allclose(res.y[i], res.y_cycle[k], rtol=1e-15, atol=1e-18)
     jumps = np.array(jumps)
     big = np.abs(jumps) > 1e-3                              # 1 ms of acceleration is far less
     assert big.any()
+    assert res.stats["speed_restart_t_s"] > res.t_cycle[1 + int(np.argmax(big))]   # 2 restarts
     assert jumps[big].sum() == pytest.approx(res.stats["speed_restart_dU_m_s"], rel=0.02)
 
 
