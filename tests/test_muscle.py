@@ -73,8 +73,8 @@ def test_periodic_start_is_the_rest_start_after_its_transient(f):
     assert np.all(caf_per[0] > 0.0)                   # no muscle at rest at t = 0
     assert np.any(caf_rest[0] > 0.0) and np.any(rest.caf(0.0)[0] == 0.0)
     # the periodic orbit is where a direct integration from rest ends up
+    p_rest = ModelParams(freq_Hz=f, calcium_start="rest")
     for j in (0, 3):
-        p_rest = ModelParams(freq_Hz=f, calcium_start="rest")
         t_d, caf_d = _direct(lags[j], p_rest, 20.0 * T)
         late = t_d > 18.0 * T
         caf_tab = per.caf(t_d[late] - 18.0 * T)[0][:, j]

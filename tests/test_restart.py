@@ -131,8 +131,9 @@ def test_the_state_recorded_at_a_restart_is_the_restarted_one():
         i = int(np.argmin(np.abs(res.t - tk)))
         assert abs(res.t[i] - tk) < 1e-9
         jumps.append(v_fwd[i] - v_fwd[i - 1])
-        # a large restart (its jump), and the last restart (its time is in the stats)
-        if abs(jumps[-1]) > 1e-3 or tk == res.stats["speed_restart_t_s"]:
+        # the baseline restarts at the end of every cycle from its first prediction (1 s) to
+        # its last restart (in the stats; 3 s with MODEL_VERSION 12)
+        if tk <= res.stats["speed_restart_t_s"]:
             np.testing.assert_array_equal(res.y[i], res.y_cycle[k])
         else:
             np.testing.assert_allclose(res.y[i], res.y_cycle[k], rtol=1e-15, atol=1e-18)
