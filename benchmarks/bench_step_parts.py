@@ -18,9 +18,15 @@ inflates the many small numpy calls of a single case by about a third):
 
     python benchmarks/bench_step_parts.py                         # the baseline (~30 s)
     python benchmarks/bench_step_parts.py --set freq_Hz=5 --batch 1 16
-    python benchmarks/bench_step_parts.py --scipy-window 2    # and 4.: steps against scipy
+    python benchmarks/bench_step_parts.py --job 5 --job-cases 40   # and 4.: a sweep job
+    python benchmarks/bench_step_parts.py --scipy-window 2    # and 5.: steps against scipy
 
-4. With ``--scipy-window S``: the steps this solver takes over (0, S) from rest, beside scipy's
+4. With ``--job J``: the same split for one of the full study's 12 simulate jobs (its first
+   ``--job-cases`` cases as one ensemble, as ``eelpipe simulate-cases`` runs them), with the run
+   protocol's per-case work after each accepted step (``after_step``: the range and fold checks,
+   the output samples, the cycle ends' force balance) timed as a part of its own.
+
+5. With ``--scipy-window S``: the steps this solver takes over (0, S) from rest, beside scipy's
    ``solve_ivp(method="Radau")`` at the same tolerances with the chain's structured Jacobian
    (``Chain.jac``) and with scipy's finite-difference one (slow: ~20 s for 2 s of the baseline).
 
@@ -74,14 +80,15 @@ class LayerTimer:
     """Counts and times the calls into the model layer; nested calls (``stage_system`` calling
     ``joint_derivatives``) are inside their caller's time, counted once."""
 
-    def __init__(self) -> None:
+    def __init__(self, entry_points: list[tuple[type, str]] | None = None) -> None:
+        self.entry_points = ENTRY_POINTS if entry_points is None else entry_points
         self.calls: dict[str, int] = {}
         self.time_s: dict[str, float] = {}
         self.depth = 0
         self._saved: list[tuple[type, str, object]] = []
 
     def __enter__(self) -> LayerTimer:
-        for cls, name in ENTRY_POINTS:
+        for cls, name in self.entry_points:
             orig = getattr(cls, name)
             self._saved.append((cls, name, orig))
             setattr(cls, name, self._wrap(f"{cls.__name__}.{name}", orig))
@@ -165,6 +172,35 @@ def scipy_steps(p: ModelParams, window_s: float) -> None:
               f"{sol.nfev} RHS ({time.perf_counter() - t0:.1f} s)")
 
 
+def job_split(job: int, n_cases: int | None) -> None:
+    """The layer split of (the first ``n_cases`` cases of) full-study simulate job ``job``."""
+    from bench_job_runtime import full_study_jobs
+
+    from eelpipe.model.params import parse_case_id
+    from eelpipe.run import integrate
+    from eelpipe.run.integrate import simulate_cases
+
+    ids = full_study_jobs()[job][:n_cases]
+    params = [ModelParams().replace(**parse_case_id(i)) for i in ids]
+    freqs = sorted({p.freq_Hz for p in params})
+    # the run protocol's per-step bookkeeping, besides the model layer's entry points
+    points = [*ENTRY_POINTS, (integrate._CaseRun, "after_step")]
+    with threadpool_limits(limits=1, user_api="blas"), LayerTimer(points) as timer:
+        t0 = time.perf_counter()
+        results = simulate_cases(params)
+        run_s = time.perf_counter() - t0
+    steps = [r.stats["n_steps"] for r in results]
+    print(f"\nfull-study job {job}: {len(ids)} cases at f = {freqs} Hz as one ensemble, "
+          f"{sum(steps):.0f} steps (longest case {max(steps):.0f}); {run_s:.2f} s "
+          f"(calcium tables included)")
+    print(f"  {'call':<28} {'calls':>7} {'s':>7} {'share':>6}")
+    for key in timer.calls:
+        print(f"  {key:<28} {timer.calls[key]:7d} {timer.time_s[key]:7.2f} "
+              f"{timer.time_s[key] / run_s:6.1%}")
+    rest_s = run_s - sum(timer.time_s.values())
+    print(f"  {'the rest (solver, tables)':<28} {'':>7} {rest_s:7.2f} {rest_s / run_s:6.1%}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
@@ -173,6 +209,10 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3, help="fresh processes per timing")
     ap.add_argument("--calls", type=int, default=300, help="calls per per-call timing")
     ap.add_argument("--out", default="/tmp/bench_step_parts.nc")
+    ap.add_argument("--job", type=int, default=None, metavar="J",
+                    help="also split full-study simulate job J (0-11) as one ensemble")
+    ap.add_argument("--job-cases", type=int, default=None, metavar="N",
+                    help="only the first N cases of that job")
     ap.add_argument("--scipy-window", type=float, default=None, metavar="S",
                     help="also count the steps over (0, S) s against scipy's Radau")
     args = ap.parse_args()
@@ -226,6 +266,8 @@ def main() -> None:
           f"(now {integ_s / st['n_steps'] * 1e3:.2f})")
     with threadpool_limits(limits=1, user_api="blas"):
         batch_costs(p, args.batch, 0.01, args.calls)
+        if args.job is not None:
+            job_split(args.job, args.job_cases)
         if args.scipy_window:
             scipy_steps(p, args.scipy_window)
 
