@@ -84,8 +84,9 @@ def _run(cmd: list[str], env: dict[str, str] | None = None) -> tuple[float, floa
     return wall, cpu, r.stderr
 
 
-def _min_of(n: int, cmd: list[str], env: dict[str, str] | None = None,
+def min_of(n: int, cmd: list[str], env: dict[str, str] | None = None,
             ) -> tuple[float, float, list[str]]:
+    """Minimum wall time and minimum child CPU time over ``n`` runs of ``cmd``, and their stderr."""
     runs = [_run(cmd, env) for _ in range(n)]
     return min(w for w, _, _ in runs), min(c for _, c, _ in runs), [e for _, _, e in runs]
 
@@ -97,19 +98,19 @@ def processes(repeat: int, tmp: Path) -> list[Row]:
                       ("imports of a simulate job, normal exit", [PY, "-c", SIM_IMPORTS]),
                       ("imports of a simulate job, os._exit",
                        [PY, "-c", SIM_IMPORTS + "import os; os._exit(0)"])):
-        wall, cpu, _ = _min_of(repeat, cmd)
+        wall, cpu, _ = min_of(repeat, cmd)
         rows.append((name, wall, cpu))
     out = tmp / "short.nc"
     job = _cli("simulate", *SHORT_CASE, "--quiet", "--out", str(out))
-    wall, cpu, errs = _min_of(repeat, job)
+    wall, cpu, errs = min_of(repeat, job)
     sims = [float(m.group(1)) for e in errs if (m := re.search(r"; wall ([0-9.]+) s;", e))]
     rows.append(("short simulate job, total", wall, cpu))
     if sims:
         rows.append(("  of which integration (incl. Chain)", min(sims), None))
         rows.append(("  -> overhead (total - integration)", wall - min(sims), None))
-    wall, cpu, _ = _min_of(repeat, job, env={**os.environ, "EELPIPE_NO_FAST_EXIT": "1"})
+    wall, cpu, _ = min_of(repeat, job, env={**os.environ, "EELPIPE_NO_FAST_EXIT": "1"})
     rows.append(("same job, EELPIPE_NO_FAST_EXIT=1", wall, cpu))
-    wall, cpu, _ = _min_of(repeat, _cli("metrics", str(out)))
+    wall, cpu, _ = min_of(repeat, _cli("metrics", str(out)))
     rows.append(("eelpipe metrics CASE.nc", wall, cpu))
     return rows
 

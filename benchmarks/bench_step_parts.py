@@ -39,8 +39,6 @@ from __future__ import annotations
 import argparse
 import functools
 import os
-import subprocess
-import sys
 import time
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -48,6 +46,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np
 from threadpoolctl import threadpool_limits
+
+from bench_overhead import PY, SIM_IMPORTS, min_of
 
 from eelpipe.model.chain import Chain, ChainEnsemble
 from eelpipe.model.newton import StageNewton
@@ -61,19 +61,6 @@ from eelpipe.solver.radau import A, A_INV, C_NODES
 ENTRY_POINTS = [(ChainEnsemble, "rhs"), (ChainEnsemble, "jacobian"),
                 (StageNewton, "stage_system"), (StageNewton, "stage_solve"),
                 (StageNewton, "error_system"), (StageNewton, "error_solve")]
-
-IMPORTS = ("import numpy, scipy.linalg, scipy.integrate; "
-           "import eelpipe.run.integrate, eelpipe.results.casedata, eelpipe.results.io")
-
-
-def fresh_process_s(code: str, repeat: int) -> float:
-    """Minimum wall time (s) of ``python -c code`` in a fresh interpreter."""
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-c", code], check=True)
-        best = min(best, time.perf_counter() - t0)
-    return float(best)
 
 
 class LayerTimer:
@@ -178,16 +165,15 @@ def job_split(job: int, n_cases: int | None) -> None:
 
     from eelpipe.model.params import parse_case_id
     from eelpipe.run import integrate
-    from eelpipe.run.integrate import simulate_cases
 
     ids = full_study_jobs()[job][:n_cases]
     params = [ModelParams().replace(**parse_case_id(i)) for i in ids]
     freqs = sorted({p.freq_Hz for p in params})
     # the run protocol's per-step bookkeeping, besides the model layer's entry points
     points = [*ENTRY_POINTS, (integrate._CaseRun, "after_step")]
-    with threadpool_limits(limits=1, user_api="blas"), LayerTimer(points) as timer:
+    with LayerTimer(points) as timer:
         t0 = time.perf_counter()
-        results = simulate_cases(params)
+        results = integrate.simulate_cases(params)
         run_s = time.perf_counter() - t0
     steps = [r.stats["n_steps"] for r in results]
     print(f"\nfull-study job {job}: {len(ids)} cases at f = {freqs} Hz as one ensemble, "
@@ -220,8 +206,8 @@ def main() -> None:
 
     p = ModelParams().replace(**set_changes(args.set))
 
-    start_s = fresh_process_s("pass", args.repeat)
-    imports_s = fresh_process_s(IMPORTS, args.repeat)
+    start_s = min_of(args.repeat, [PY, "-c", "pass"])[0]
+    imports_s = min_of(args.repeat, [PY, "-c", SIM_IMPORTS])[0]
     with threadpool_limits(limits=1, user_api="blas"):
         ch = Chain(p)              # builds (and memoises) the calcium table, warms up the imports
         lags = np.concatenate([ch.lag_L, ch.lag_R])
@@ -231,7 +217,7 @@ def main() -> None:
         with LayerTimer() as timer:
             t0 = time.perf_counter()
             res = simulate_case(p)
-            run_s = time.perf_counter() - t0
+            integ_s = time.perf_counter() - t0
         t0 = time.perf_counter()
         io.write_case(casedata.build_case(res), args.out)
         write_s = time.perf_counter() - t0
@@ -247,7 +233,6 @@ def main() -> None:
     print(f"  calcium table (Chain(p))             {table_s:6.3f}")
     print(f"  build and write the case file        {write_s:6.3f}")
     layer_s = sum(timer.time_s.values())
-    integ_s = run_s
     print(f"\nthe integration in this process (calcium table already built): {integ_s:.3f} s")
     print(f"  {'model-layer call':<28} {'calls':>7} {'s':>7} {'ms/call':>8} {'share':>6}")
     for key in timer.calls:
